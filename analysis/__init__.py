@@ -1,0 +1,1 @@
+"""Monolithic solvers, error norms and numerical methods (no sympy at run time)."""

@@ -1,0 +1,132 @@
+"""Natural frequencies of the linearised crane and the spectrum of its unforced free vibration.
+
+`linear_modes` linearises y' = f(y) about the static equilibrium (gravity only, no ground motion) and
+returns the eigenvalues as natural frequencies and damping ratios. `free_vibration_peaks` is the
+paper's Fig. 16 set-up (Sec. 4.3): u_g2 = 0, Table A.5 initial conditions, the spectrum of the response.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from hybridlab.analysis.monolithic import STATE_COORDINATES, SolverOptions, simulate
+from hybridlab.analysis.systems import System, load_system
+from hybridlab.mechanics.parameters import CraneParameters
+from scipy.signal import find_peaks
+
+from hybridlab.errors import RunError
+
+
+@dataclass(frozen=True)
+class Mode:
+    omega: float  # undamped natural frequency |lambda|, rad per unit time
+    zeta: float  # damping ratio -Re(lambda)/|lambda|
+    omega_d: float  # damped frequency Im(lambda)
+    dominant: str  # coordinate (or actuator state) with the largest share of the eigenvector
+
+
+def _jacobian(sys_: System, y: np.ndarray, p: np.ndarray, ideal: bool) -> np.ndarray:
+    fun = sys_.module.rhs_ideal if ideal else sys_.module.rhs
+    n = y.size
+    J = np.empty((n, n))
+    f0, f1 = np.empty(n), np.empty(n)
+    for j in range(n):
+        h = 1e-6 * max(1.0, abs(y[j]))
+        yp, ym = y.copy(), y.copy()
+        yp[j] += h
+        ym[j] -= h
+        fun(0.0, yp, p, f0)
+        fun(0.0, ym, p, f1)
+        J[:, j] = (f0 - f1) / (2 * h)
+    return J
+
+
+def static_equilibrium(sys_: System, params: CraneParameters) -> np.ndarray:
+    """State at rest under gravity with no ground motion, by Newton on the accelerations."""
+    p = sys_.parameter_vector(params, A=0.0)
+    y = sys_.initial_state(params, A=0.0)
+    nq = sys_.nq
+    for name in ("phi", "theta"):  # hanging straight down: e_R = -E3
+        y[sys_.coordinates.index(name)] = np.pi / 2
+    f = np.empty_like(y)
+    for _ in range(50):
+        sys_.module.rhs_ideal(0.0, y, p, f)
+        acc = f[nq : 2 * nq]
+        if np.max(np.abs(acc)) < 1e-11:
+            return y
+        J = _jacobian(sys_, y, p, True)[nq : 2 * nq, :nq]
+        y[:nq] -= np.linalg.lstsq(J, acc, rcond=None)[0]
+    raise RunError(f"{sys_.name}: static equilibrium not found (residual {np.max(np.abs(acc)):.3g})")
+
+
+def linear_modes(system: str, params: CraneParameters | None = None) -> list[Mode]:
+    """Modes of the linearised system about static equilibrium, sorted by frequency.
+
+    For a hybrid system the actuator loops are included, so its extra (actuator) poles appear too.
+    """
+    params = params or CraneParameters()
+    sys_ = load_system(system)
+    y = static_equilibrium(sys_, params)
+    J = _jacobian(sys_, y, sys_.parameter_vector(params, A=0.0), False)
+    lam, vec = np.linalg.eig(J)
+    names = list(sys_.coordinates) * 2 + [f"actuator[{i}]" for i in range(sys_.n_state - 2 * sys_.nq)]
+    modes = []
+    for k in np.argsort(np.abs(lam)):
+        lk = lam[k]
+        if lk.imag < -1e-9 or abs(lk) < 1e-9:
+            continue  # one of each conjugate pair; drop rigid/neutral zero roots
+        w = abs(lk)
+        modes.append(
+            Mode(float(w), float(-lk.real / w), float(lk.imag), names[int(np.argmax(np.abs(vec[:, k])))])
+        )
+    return modes
+
+
+@dataclass(frozen=True)
+class Peak:
+    omega: float  # rad per unit time
+    amplitude: float  # relative to the largest peak
+
+
+def free_vibration_spectrum(
+    system: str,
+    params: CraneParameters | None = None,
+    *,
+    duration: float = 400.0,
+    options: SolverOptions | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(omega, S): the Hann-windowed amplitude spectrum of the unforced response (u_g2 = 0).
+
+    S sums, over the 12 reference coordinates, each coordinate's spectrum divided by its own maximum,
+    so the slow payload swing and the small structural motions both show.
+    """
+    params = (params or CraneParameters()).with_excitation(A=0.0)
+    options = options or SolverOptions(dt_out=0.05)
+    sol = simulate(system, params, duration=duration, options=options)
+    x = sol.state_vector()[:, : len(STATE_COORDINATES)]
+    x = x - x.mean(axis=0)
+    win = np.hanning(x.shape[0])[:, None]
+    spec = np.abs(np.fft.rfft(x * win, axis=0))
+    omega = 2 * np.pi * np.fft.rfftfreq(x.shape[0], d=options.dt_out)
+    mx = spec.max(axis=0)
+    S = np.sum(spec / np.where(mx > 0, mx, 1.0), axis=1)
+    return omega, S
+
+
+def spectrum_peaks(
+    omega: np.ndarray, S: np.ndarray, *, count: int = 8, omega_max: float = 12.0
+) -> list[Peak]:
+    """The `count` largest local maxima of S below omega_max, by amplitude (relative to the largest)."""
+    keep = (omega > 0) & (omega <= omega_max)
+    w, s = omega[keep], S[keep]
+    idx, _ = find_peaks(s)
+    idx = idx[np.argsort(s[idx])[::-1][:count]]
+    top = s[idx].max() if idx.size else 1.0
+    return [Peak(float(w[i]), float(s[i] / top)) for i in idx]
+
+
+def clamped(params: CraneParameters, factor: float = 1e6) -> CraneParameters:
+    """The same crane with its support structure made `factor` times stiffer (a clamped base)."""
+    K = tuple(k * factor for k in params.stiffness.K)
+    return replace(params, stiffness=replace(params.stiffness, K=K))  # type: ignore[arg-type]

@@ -1,0 +1,155 @@
+"""The monolithic solver: RS or a hybrid system with its actuators, all in one stiff ODE (the paper's
+"theoretical" best case, Sec. 1 and 2.2): both substructures, the actuator/PI loops of Eqs. (73)-(74)
+and the interface forces of Eqs. (70), (112), (155)-(156) integrated together.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from hybridlab.analysis.systems import Side, System, load_system
+from hybridlab.mechanics.parameters import CraneParameters
+
+from hybridlab.errors import ConfigError, RunError
+
+# The reference system's coordinates in the order of Appendix B, Eq. (B.1).
+STATE_COORDINATES = ("R", "phi", "theta", "gamma", "u1", "u2", "u3", "u4", "u5", "u6", "u7", "u8")
+Method = Literal["radau", "scipy-radau"]
+
+
+@dataclass(frozen=True)
+class SolverOptions:
+    """Accuracy and output of a monolithic solve. rtol/atol as in scipy.integrate.solve_ivp."""
+
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    dt_out: float = 0.01  # output (and error-norm quadrature) step
+    method: Method = "radau"
+
+    def __post_init__(self) -> None:
+        problems = []
+        for name in ("rtol", "atol", "dt_out"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and np.isfinite(v) and v > 0):
+                problems.append(f"{name} = {v!r} must be a positive finite number")
+        if self.method not in ("radau", "scipy-radau"):
+            problems.append(f"method = {self.method!r} (expected 'radau' or 'scipy-radau')")
+        if problems:
+            raise ConfigError(problems)
+
+
+@dataclass(frozen=True)
+class Solution:
+    """A solved run: every state and the observables of the generated `observe` at each output time.
+
+    t: (m,); y: (m, N_STATE) = (q, qd, actuator states); observed: (m, len(observables)).
+    """
+
+    system: System
+    params: CraneParameters
+    t: np.ndarray
+    y: np.ndarray
+    observed: np.ndarray
+    ideal: bool
+    wall_time: float
+    stats: dict[str, int] = field(default_factory=dict)
+
+    def coordinate(self, name: str) -> np.ndarray:
+        if name == "R":
+            return self.params.lengths.R_0 + self.y[:, self.system.coordinates.index("dR")]
+        return self.y[:, self.system.coordinates.index(name)]
+
+    def rate(self, name: str) -> np.ndarray:
+        name = "dR" if name == "R" else name
+        return self.y[:, self.system.nq + self.system.coordinates.index(name)]
+
+    def state_vector(self) -> np.ndarray:
+        """a_s = [a_d, a_v] of Eq. (B.2): (m, 24), the 12 reference coordinates and their rates."""
+        names = ["dR" if c == "R" else c for c in STATE_COORDINATES]
+        cols = [self.system.coordinates.index(c) for c in names]
+        a = np.hstack([self.y[:, cols], self.y[:, [self.system.nq + c for c in cols]]])
+        a[:, 0] += self.params.lengths.R_0  # the solver's coordinate is the stretch dR = R - R_0
+        return a
+
+    def observable(self, name: str) -> np.ndarray:
+        return self.observed[:, self.system.observables.index(name)]
+
+    def energy(self) -> np.ndarray:
+        """E = T + U of all substructures (Eq. B.3), (m,)."""
+        return self.observable("T") + self.observable("U")
+
+    def interface(self, joint: str, side: Side) -> np.ndarray:
+        """(m, 6): pose (x, y, delta) and its rates at `joint` on side C or P (Eqs. B.4-B.6)."""
+        s = self.system.sides(joint)[side]
+        comps = ("x", "y", "delta", "x_d", "y_d", "delta_d")
+        return np.column_stack([self.observable(f"{joint}.{s}.{c}") for c in comps])
+
+    def interface_force(self, joint: str) -> np.ndarray:
+        """(m, 3): (F_x, F_y, M_z) the actuator applies to the following side of a cut joint."""
+        return np.column_stack([self.observable(f"{joint}.{c}") for c in ("F_x", "F_y", "M_z")])
+
+
+def simulate(
+    system: str,
+    params: CraneParameters | None = None,
+    *,
+    duration: float,
+    options: SolverOptions | None = None,
+    ideal: bool = False,
+    y0: np.ndarray | None = None,
+) -> Solution:
+    """Solve `system` ("RS", "HS1", "HS2", "HS3") from Table A.5 (or `y0`) over [0, duration]."""
+    params = params or CraneParameters()
+    options = options or SolverOptions()
+    if not (isinstance(duration, int | float) and np.isfinite(duration) and duration > 0):
+        raise ConfigError(f"duration = {duration!r} must be a positive finite number")
+    sys_ = load_system(system)
+    p = sys_.parameter_vector(params)
+    y_start = sys_.initial_state(params) if y0 is None else np.asarray(y0, dtype=float)
+    n_out = round(duration / options.dt_out)
+    t_eval = np.linspace(0.0, n_out * options.dt_out, n_out + 1)
+    if t_eval[-1] < duration - 1e-12:
+        t_eval = np.append(t_eval, duration)
+    fun = sys_.module.rhs_ideal if ideal else sys_.module.rhs
+    start = time.perf_counter()
+    if options.method == "radau":
+        from hybridlab.analysis.radau import solve_radau
+
+        res = solve_radau(
+            fun, (0.0, float(duration)), y_start, t_eval, rtol=options.rtol, atol=options.atol, params=p
+        )
+        if res.status != 0:
+            raise RunError(f"{system} solver stopped at t <= {duration}: {res.message}")
+        y = res.y
+        stats = {"nsteps": res.nsteps, "nfev": res.nfev, "njev": res.njev, "nlu": res.nlu}
+    else:
+        from scipy.integrate import solve_ivp
+
+        def f(t: float, yy: np.ndarray) -> np.ndarray:
+            out = np.empty_like(yy)
+            fun(t, yy, p, out)
+            return out
+
+        sol = solve_ivp(
+            f,
+            (0.0, float(duration)),
+            y_start,
+            method="Radau",
+            t_eval=t_eval,
+            rtol=options.rtol,
+            atol=options.atol,
+        )
+        if sol.status != 0:
+            raise RunError(f"{system} solver failed: {sol.message}")
+        y = sol.y.T
+        stats = {"nsteps": int(sol.t.size), "nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu)}
+    wall = time.perf_counter() - start
+    if not np.all(np.isfinite(y)):
+        raise RunError(f"{system}: the state became non-finite")
+    observed = np.empty((t_eval.size, len(sys_.observables)))
+    for i, ti in enumerate(t_eval):
+        sys_.module.observe(ti, y[i], p, ideal, observed[i])
+    return Solution(sys_, params, t_eval, y, observed, ideal, wall, stats)

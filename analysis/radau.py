@@ -1,0 +1,1130 @@
+"""Adaptive Radau IIA integrator (implicit Runge-Kutta, order 5, 3 stages) running entirely in numba.
+
+The method is the three-stage Radau IIA collocation scheme of order 5 (stage order 3, L-stable) in the
+implementation of Hairer & Wanner, *Solving Ordinary Differential Equations II: Stiff and
+Differential-Algebraic Problems*, Sec. IV.8 (code RADAU5).  The algorithm is a line-by-line port of
+SciPy's ``scipy/integrate/_ivp/radau.py`` (SciPy 1.17), with the same constants:
+
+* simplified Newton iteration on the collocation system, transformed with the eigen-decomposition of the
+  Butcher matrix into one real system ``(MU_REAL/h I - J)`` and one complex system
+  ``(MU_COMPLEX/h I - J)``; at most ``NEWTON_MAXITER = 6`` iterations, stopped early when the predicted
+  contraction fails;
+* the LU factors are kept from step to step while the step size is unchanged (``factor < 1.2``) and the
+  Jacobian is only re-evaluated after slow Newton convergence (``n_iter > 2 and rate > 1e-3``) or a
+  convergence failure with an outdated Jacobian;
+* the third-order embedded error estimate ``(MU_REAL/h I - J)^-1 (f + Z E / h)`` with the extra solve
+  ``(MU_REAL/h I - J)^-1 (f(t, y + err) + Z E / h)`` after a rejected step (stiff error filter);
+* the predictive (Gustafsson) step-size controller with safety factor ``0.9 (2 N + 1) / (2 N + n_iter)``
+  and factor limits ``MIN_FACTOR = 0.2``, ``MAX_FACTOR = 10``;
+* the initial step of ``select_initial_step`` and the finite-difference Jacobian of ``num_jac``;
+* dense output by the cubic collocation polynomial, used both for the Newton starting guess of the next
+  step and for the output at ``t_eval``.
+
+The whole integration loop (step-size control, Newton iterations, Jacobian and LU management, dense
+output) runs in nopython code, split into small jitted functions, so a step costs only its arithmetic
+(~6 µs for n = 24) instead of the 150-300 µs of Python overhead of ``solve_ivp(method="Radau")``.  The
+real and complex iteration matrices are factored by a small partial-pivoting LU written here (dense, for
+n up to a few hundred); the factors are reused for many solves.  Memory is O(n^2 + len(t_eval) n): the
+solution is only stored at ``t_eval``, evaluated from the collocation polynomial of the step covering it.
+
+Callbacks (both must be numba ``@njit`` functions; they write into the last argument, no allocation)::
+
+    fun(t: float, y: float64[::1], params: float64[::1], out: float64[::1]) -> None     # out = dy/dt
+    jac(t: float, y: float64[::1], params: float64[::1], out: float64[:, ::1]) -> None  # out = df/dy
+
+``out[i, j] = d f_i / d y_j`` for ``jac``.  ``params`` is passed through unchanged.  An exception raised
+in a callback propagates out of :func:`solve_radau`; note that numba's default error model raises
+``ZeroDivisionError`` on ``x / 0.0`` (use ``@njit(error_model="numpy")`` to get inf/nan instead, which the
+solver then treats as a non-finite derivative).  With ``NUMBA_DISABLE_JIT=1`` everything, callbacks
+included, runs as plain Python (slow; for debugging only).
+
+Compilation: the jitted core is compiled once, with ``cache=True``, for the first-class function types
+of these two signatures, so every ``fun``/``jac`` pair reuses the same machine code (called through a
+function pointer) and only the small user callbacks are compiled per problem.  The first compilation takes
+~10 s; later processes load it from numba's cache in ~0.02 s.  (Passing the dispatchers as plain numba
+arguments instead specialises the whole core for every ``fun``, and in numba 0.68 such specialisations
+never hit the on-disk cache - the dispatcher type is keyed on the function object of the process.)
+
+Differences from SciPy: ``nfev`` also counts the evaluations made by the finite-difference Jacobian
+(SciPy does not), ``nrejected`` counts both error-test rejections and step reductions after Newton
+failures, ``nlu`` counts the real and the complex factorisation (as SciPy does), and the integration stops
+with status -3 as soon as the state, its derivative or the error estimate is not finite.  A solution that
+grows without bound but stays finite (``y' = y**2`` through its pole) ends, as in SciPy, with status -1
+(step size too small) once the step falls below 10 ulp of ``t``.
+
+Caveat for stiff mechanical models: the finite-difference Jacobian (``num_jac``) of a system with a very
+stiff spring is inaccurate when it is evaluated at a large state (the rounding error of ``k_stiff * y`` is
+divided by a step ~1e-8 |y|).  Newton then converges slowly, which triggers many Jacobian re-evaluations
+and Newton failures (oscillator pair of the tests, 7300 and 1.8 rad/s, to t = 50: 3,660 Jacobians and
+29,048 LUs with finite differences, 3 and 2,906 with ``jac``); SciPy's Radau behaves the same way.  Pass
+an analytic ``jac`` for such models.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numba import njit, types
+from numba.core.dispatcher import Dispatcher
+
+__all__ = ["RadauResult", "solve_radau"]
+
+# --- method constants (SciPy's radau.py) -------------------------------------------------------------
+S6 = 6**0.5
+C = np.array([(4 - S6) / 10, (4 + S6) / 10, 1.0])
+E = np.array([-13 - 7 * S6, -13 + 7 * S6, -1.0]) / 3
+MU_REAL = 3 + 3 ** (2 / 3) - 3 ** (1 / 3)
+MU_COMPLEX = 3 + 0.5 * (3 ** (1 / 3) - 3 ** (2 / 3)) - 0.5j * (3 ** (5 / 6) + 3 ** (7 / 6))
+T = np.array(
+    [
+        [0.09443876248897524, -0.14125529502095421, 0.03002919410514742],
+        [0.25021312296533332, 0.20412935229379994, -0.38294211275726192],
+        [1.0, 1.0, 0.0],
+    ]
+)
+TI = np.array(
+    [
+        [4.17871859155190428, 0.32768282076106237, 0.52337644549944951],
+        [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044],
+        [0.50287263494578682, -2.57192694985560522, 0.59603920482822492],
+    ]
+)
+TI_REAL = TI[0].copy()
+TI_COMPLEX = TI[1] + 1j * TI[2]
+P = np.array(
+    [
+        [13 / 3 + 7 * S6 / 3, -23 / 3 - 22 * S6 / 3, 10 / 3 + 5 * S6],
+        [13 / 3 - 7 * S6 / 3, -23 / 3 + 22 * S6 / 3, 10 / 3 - 5 * S6],
+        [1 / 3, -8 / 3, 10 / 3],
+    ]
+)
+NEWTON_MAXITER = 6
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+
+# --- finite-difference Jacobian constants (SciPy's common.py) ----------------------------------------
+EPS = float(np.finfo(float).eps)
+NUM_JAC_DIFF_REJECT = EPS**0.875
+NUM_JAC_DIFF_SMALL = EPS**0.75
+NUM_JAC_DIFF_BIG = EPS**0.25
+NUM_JAC_MIN_FACTOR = 1e3 * EPS
+NUM_JAC_FACTOR_INCREASE = 10.0
+NUM_JAC_FACTOR_DECREASE = 0.1
+
+# --- status codes and counters -----------------------------------------------------------------------
+STATUS_RUNNING = 1
+STATUS_SUCCESS = 0
+STATUS_TOO_SMALL_STEP = -1
+STATUS_MAX_STEPS = -2
+STATUS_NOT_FINITE = -3
+_MESSAGES = {
+    STATUS_SUCCESS: "The solver successfully reached the end of the integration interval.",
+    STATUS_TOO_SMALL_STEP: "Required step size is less than spacing between numbers.",
+    STATUS_MAX_STEPS: "Maximum number of steps reached.",
+    STATUS_NOT_FINITE: "Non-finite state, derivative or error estimate.",
+}
+# indices into the int64 counter array filled by the core
+K_NFEV, K_NJEV, K_NLU, K_NSTEPS, K_NREJ, K_STATUS, K_NOUT = 0, 1, 2, 3, 4, 5, 6
+N_COUNTERS = 7
+
+# --- numba signatures ---------------------------------------------------------------------------------
+_f8 = types.float64
+_vec = types.float64[::1]
+_mat = types.float64[:, ::1]
+FUN_SIGNATURE = types.void(_f8, _vec, _vec, _vec)
+JAC_SIGNATURE = types.void(_f8, _vec, _vec, _mat)
+_CORE_SIGNATURE = types.float64(
+    types.FunctionType(FUN_SIGNATURE),  # fun
+    types.FunctionType(JAC_SIGNATURE),  # jac
+    types.boolean,  # use_jac
+    _f8,  # t0
+    _f8,  # t_bound
+    _vec,  # y0
+    _vec,  # t_eval
+    _f8,  # rtol
+    _vec,  # atol
+    _vec,  # params
+    _f8,  # first_step (<= 0: automatic)
+    _f8,  # max_step
+    types.int64,  # max_steps
+    _mat,  # y_out
+    types.int64[::1],  # counters
+)
+
+
+# numpy error model: x / 0 gives inf/nan (as in scipy) instead of raising ZeroDivisionError
+_jit = njit(cache=True, error_model="numpy")
+
+
+@dataclass(frozen=True)
+class RadauResult:
+    """Result of :func:`solve_radau`.
+
+    ``t``/``y`` hold the ``t_eval`` points reached (all of them when ``status == 0``), ``y[k]`` being the
+    state at ``t[k]`` from the dense output.  ``nsteps`` counts accepted steps.
+    """
+
+    t: np.ndarray
+    y: np.ndarray
+    status: int
+    message: str
+    nfev: int
+    njev: int
+    nlu: int
+    nsteps: int
+    nrejected: int
+
+    @property
+    def success(self) -> bool:
+        return self.status == STATUS_SUCCESS
+
+
+# =====================================================================================================
+# dense linear algebra
+# =====================================================================================================
+@_jit
+def _lu_factor(a, piv):
+    """In-place LU factorisation with partial pivoting (LAPACK getrf convention, real or complex).
+
+    A zero pivot is left in place (the later solve then yields inf/nan, as scipy's lu_solve would).
+    """
+    n = a.shape[0]
+    for k in range(n):
+        p = k
+        amax = abs(a[k, k])
+        for i in range(k + 1, n):
+            v = abs(a[i, k])
+            if v > amax:
+                amax = v
+                p = i
+        piv[k] = p
+        if p != k:
+            for j in range(n):
+                tmp = a[k, j]
+                a[k, j] = a[p, j]
+                a[p, j] = tmp
+        if amax == 0.0:
+            continue
+        inv = 1.0 / a[k, k]
+        for i in range(k + 1, n):
+            lik = a[i, k] * inv
+            a[i, k] = lik
+            if lik != 0.0:
+                for j in range(k + 1, n):
+                    a[i, j] -= lik * a[k, j]
+
+
+@_jit
+def _lu_solve(lu, piv, b):
+    """Solve ``A x = b`` in place from the factors of :func:`_lu_factor`."""
+    n = lu.shape[0]
+    for k in range(n):
+        p = piv[k]
+        if p != k:
+            tmp = b[k]
+            b[k] = b[p]
+            b[p] = tmp
+    for i in range(n):
+        s = b[i]
+        for j in range(i):
+            s -= lu[i, j] * b[j]
+        b[i] = s
+    for i in range(n - 1, -1, -1):
+        s = b[i]
+        for j in range(i + 1, n):
+            s -= lu[i, j] * b[j]
+        b[i] = s / lu[i, i]
+
+
+@_jit
+def _factorize(jac_mat, h, lu_r, piv_r, lu_c, piv_c):
+    """Factor the real ``MU_REAL/h I - J`` and the complex ``MU_COMPLEX/h I - J`` iteration matrices."""
+    n = jac_mat.shape[0]
+    m_real = MU_REAL / h
+    m_complex = MU_COMPLEX / h
+    for i in range(n):
+        for j in range(n):
+            lu_r[i, j] = -jac_mat[i, j]
+            lu_c[i, j] = -jac_mat[i, j]
+        lu_r[i, i] += m_real
+        lu_c[i, i] += m_complex
+    _lu_factor(lu_r, piv_r)
+    _lu_factor(lu_c, piv_c)
+
+
+# =====================================================================================================
+# small helpers
+# =====================================================================================================
+@_jit
+def _all_finite(x):
+    s = 0.0
+    for v in x.flat:
+        s += v * 0.0  # nan for inf or nan entries, 0 otherwise
+    return s == 0.0
+
+
+@_jit
+def _copy(src, dst):
+    """``dst[:] = src`` for 1-D arrays (explicit loop: much cheaper to compile than slice assignment)."""
+    for j in range(src.shape[0]):
+        dst[j] = src[j]
+
+
+@_jit
+def _scaled_rms(x, scale):
+    """RMS norm of ``x / scale`` (scipy's ``norm``)."""
+    s = 0.0
+    for j in range(x.shape[0]):
+        v = x[j] / scale[j]
+        s += v * v
+    return np.sqrt(s / x.shape[0])
+
+
+@_jit
+def _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old, use_old):
+    """Gustafsson's predictive step-size factor (scipy's ``predict_factor``)."""
+    if not use_old or error_norm == 0.0:
+        multiplier = 1.0
+    else:
+        multiplier = h_abs / h_abs_old * (error_norm_old / error_norm) ** 0.25
+    if error_norm == 0.0:
+        return np.inf
+    return min(1.0, multiplier) * error_norm**-0.25
+
+
+@_jit
+def _select_initial_step(fun, t0, y0, t_bound, max_step, f0, direction, rtol, atol, params, y1, f1):
+    """Empirical initial step (Hairer, Norsett & Wanner I, Sec. II.4) for error order 3."""
+    n = y0.shape[0]
+    interval_length = abs(t_bound - t0)
+    if interval_length == 0.0:
+        return 0.0
+    d0 = 0.0
+    d1 = 0.0
+    for j in range(n):
+        sc = atol[j] + abs(y0[j]) * rtol
+        d0 += (y0[j] / sc) ** 2
+        d1 += (f0[j] / sc) ** 2
+    d0 = np.sqrt(d0 / n)
+    d1 = np.sqrt(d1 / n)
+    h0 = 1e-6 if (d0 < 1e-5 or d1 < 1e-5) else 0.01 * d0 / d1
+    h0 = min(h0, interval_length)
+    for j in range(n):
+        y1[j] = y0[j] + h0 * direction * f0[j]
+    fun(t0 + h0 * direction, y1, params, f1)
+    d2 = 0.0
+    for j in range(n):
+        sc = atol[j] + abs(y0[j]) * rtol
+        d2 += ((f1[j] - f0[j]) / sc) ** 2
+    d2 = np.sqrt(d2 / n) / h0
+    h1 = max(1e-6, h0 * 1e-3) if (d1 <= 1e-15 and d2 <= 1e-15) else (0.01 / max(d1, d2)) ** 0.25
+    return min(100 * h0, h1, interval_length, max_step)
+
+
+# =====================================================================================================
+# Jacobian
+# =====================================================================================================
+@_jit
+def _argmax_abs_diff(a, b):
+    imax = 0
+    vmax = -1.0
+    for i in range(a.shape[0]):
+        v = abs(a[i] - b[i])
+        if v > vmax:
+            vmax = v
+            imax = i
+    return imax, vmax
+
+
+@_jit
+def _num_jac(fun, t, y, f, threshold, factor, params, jac_mat, ytmp, f_new, f_new2):
+    """Forward-difference Jacobian with scipy's adaptive per-column step factor (``num_jac``).
+
+    ``factor`` is updated in place for the next call.  Returns the number of ``fun`` evaluations.
+    """
+    n = y.shape[0]
+    nfev = 0
+    for j in range(n):
+        f_sign = 1.0 if f[j] >= 0 else -1.0
+        y_scale = f_sign * max(threshold[j], abs(y[j]))
+        hj = (y[j] + factor[j] * y_scale) - y[j]
+        while hj == 0.0:
+            factor[j] *= 10
+            hj = (y[j] + factor[j] * y_scale) - y[j]
+        _copy(y, ytmp)
+        ytmp[j] = y[j] + hj
+        fun(t, ytmp, params, f_new)
+        nfev += 1
+        imax, max_diff = _argmax_abs_diff(f_new, f)
+        scale = max(abs(f[imax]), abs(f_new[imax]))
+        if max_diff < NUM_JAC_DIFF_REJECT * scale:
+            new_factor = NUM_JAC_FACTOR_INCREASE * factor[j]
+            h_new = (y[j] + new_factor * y_scale) - y[j]
+            ytmp[j] = y[j] + h_new
+            fun(t, ytmp, params, f_new2)
+            nfev += 1
+            imax_new, max_diff_new = _argmax_abs_diff(f_new2, f)
+            scale_new = max(abs(f[imax_new]), abs(f_new2[imax_new]))
+            if max_diff * scale_new < max_diff_new * scale:
+                factor[j] = new_factor
+                hj = h_new
+                _copy(f_new2, f_new)
+                scale = scale_new
+                max_diff = max_diff_new
+        for i in range(n):
+            jac_mat[i, j] = (f_new[i] - f[i]) / hj
+        if max_diff < NUM_JAC_DIFF_SMALL * scale:
+            factor[j] *= NUM_JAC_FACTOR_INCREASE
+        elif max_diff > NUM_JAC_DIFF_BIG * scale:
+            factor[j] *= NUM_JAC_FACTOR_DECREASE
+        factor[j] = max(factor[j], NUM_JAC_MIN_FACTOR)
+    return nfev
+
+
+@_jit
+def _eval_jac(fun, jac, use_jac, t, y, f, params, atol, jac_factor, jac_mat, w1, w2, w3, counters):
+    """Evaluate the Jacobian analytically or by finite differences; update the counters."""
+    counters[K_NJEV] += 1
+    if use_jac:
+        jac(t, y, params, jac_mat)
+    else:
+        counters[K_NFEV] += _num_jac(fun, t, y, f, atol, jac_factor, params, jac_mat, w1, w2, w3)
+
+
+# =====================================================================================================
+# one step
+# =====================================================================================================
+@_jit
+def _starting_guess(z0, t, h, y, sol_t_old, sol_h, sol_y_old, q, has_sol):
+    """Newton starting guess ``Z0 = sol(t + h C) - y`` from the previous dense output (zero at start)."""
+    n = y.shape[0]
+    if not has_sol:
+        for i in range(3):
+            for j in range(n):
+                z0[i, j] = 0.0
+        return
+    for i in range(3):
+        x = (t + h * C[i] - sol_t_old) / sol_h
+        x2 = x * x
+        x3 = x2 * x
+        for j in range(n):
+            z0[i, j] = sol_y_old[j] + q[j, 0] * x + q[j, 1] * x2 + q[j, 2] * x3 - y[j]
+
+
+@_jit
+def _newton_increment(f_st, w, h, lu_r, piv_r, lu_c, piv_c, dw, f_real, f_complex):
+    """Solve the transformed linear systems for the Newton increment ``dW`` (3, n)."""
+    n = w.shape[1]
+    m_real = MU_REAL / h
+    m_complex = MU_COMPLEX / h
+    for j in range(n):
+        f_real[j] = (
+            TI_REAL[0] * f_st[0, j] + TI_REAL[1] * f_st[1, j] + TI_REAL[2] * f_st[2, j] - m_real * w[0, j]
+        )
+        f_complex[j] = (
+            TI_COMPLEX[0] * f_st[0, j]
+            + TI_COMPLEX[1] * f_st[1, j]
+            + TI_COMPLEX[2] * f_st[2, j]
+            - m_complex * (w[1, j] + 1j * w[2, j])
+        )
+    _lu_solve(lu_r, piv_r, f_real)
+    _lu_solve(lu_c, piv_c, f_complex)
+    for j in range(n):
+        dw[0, j] = f_real[j]
+        dw[1, j] = f_complex[j].real
+        dw[2, j] = f_complex[j].imag
+
+
+@_jit
+def _solve_collocation(
+    fun,
+    t,
+    y,
+    h,
+    z0,
+    scale,
+    tol,
+    lu_r,
+    piv_r,
+    lu_c,
+    piv_c,
+    params,
+    z,
+    w,
+    f_st,
+    dw,
+    ytmp,
+    f_real,
+    f_complex,
+    counters,
+):
+    """Simplified Newton iteration for the collocation system (scipy's ``solve_collocation_system``).
+
+    On return ``z`` (3, n) holds the stage increments ``Y_i - y``.  Returns (converged, n_iter, rate);
+    ``rate`` is nan when fewer than two iterations were made.
+    """
+    n = y.shape[0]
+    for i in range(3):
+        for j in range(n):
+            w[i, j] = TI[i, 0] * z0[0, j] + TI[i, 1] * z0[1, j] + TI[i, 2] * z0[2, j]
+            z[i, j] = z0[i, j]
+    dw_norm_old = 0.0
+    has_old = False
+    converged = False
+    rate = np.nan
+    k = 0
+    for k in range(NEWTON_MAXITER):
+        for i in range(3):
+            for j in range(n):
+                ytmp[j] = y[j] + z[i, j]
+            fun(t + h * C[i], ytmp, params, f_st[i])
+        counters[K_NFEV] += 3
+        if not _all_finite(f_st):
+            break
+        _newton_increment(f_st, w, h, lu_r, piv_r, lu_c, piv_c, dw, f_real, f_complex)
+        s = 0.0
+        for i in range(3):
+            for j in range(n):
+                s += (dw[i, j] / scale[j]) ** 2
+        dw_norm = np.sqrt(s / (3 * n))
+        if has_old:
+            rate = dw_norm / dw_norm_old
+            if rate >= 1 or rate ** (NEWTON_MAXITER - k) / (1 - rate) * dw_norm > tol:
+                break
+        for i in range(3):
+            for j in range(n):
+                w[i, j] += dw[i, j]
+        for i in range(3):
+            for j in range(n):
+                z[i, j] = T[i, 0] * w[0, j] + T[i, 1] * w[1, j] + T[i, 2] * w[2, j]
+        if dw_norm == 0 or (has_old and rate / (1 - rate) * dw_norm < tol):
+            converged = True
+            break
+        dw_norm_old = dw_norm
+        has_old = True
+    return converged, k + 1, rate
+
+
+@_jit
+def _error_weights(z, h, ze):
+    """``ZE = Z^T E / h``, the combination of stage increments in the embedded error estimate."""
+    for j in range(z.shape[1]):
+        ze[j] = (z[0, j] * E[0] + z[1, j] * E[1] + z[2, j] * E[2]) / h
+
+
+@_jit
+def _error_norm(lu_r, piv_r, f, ze, y, y_new, rtol, atol, err, scale):
+    """Embedded error ``err = (MU_REAL/h I - J)^-1 (f + ZE)``; returns its scaled RMS norm."""
+    for j in range(y.shape[0]):
+        err[j] = f[j] + ze[j]
+        scale[j] = atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol
+    _lu_solve(lu_r, piv_r, err)
+    return _scaled_rms(err, scale)
+
+
+@_jit
+def _stiff_error_norm(fun, t, y, ze, lu_r, piv_r, params, err, scale, ftmp, counters):
+    """Improved estimate after a rejection: ``err = (MU_REAL/h I - J)^-1 (f(t, y + err) + ZE)``."""
+    for j in range(y.shape[0]):
+        err[j] = y[j] + err[j]
+    fun(t, err, params, ftmp)
+    counters[K_NFEV] += 1
+    for j in range(y.shape[0]):
+        err[j] = ftmp[j] + ze[j]
+    _lu_solve(lu_r, piv_r, err)
+    return _scaled_rms(err, scale)
+
+
+@_jit
+def _write_dense(t_eval, direction, t_new, sol_t_old, sol_h, sol_y_old, q, y_out, counters):
+    """Evaluate the collocation polynomial at the ``t_eval`` points up to ``t_new`` (index in counters)."""
+    i_eval = counters[K_NOUT]
+    m = t_eval.shape[0]
+    n = sol_y_old.shape[0]
+    while i_eval < m and direction * (t_eval[i_eval] - t_new) <= 0:
+        x = (t_eval[i_eval] - sol_t_old) / sol_h
+        x2 = x * x
+        x3 = x2 * x
+        for j in range(n):
+            y_out[i_eval, j] = sol_y_old[j] + q[j, 0] * x + q[j, 1] * x2 + q[j, 2] * x3
+        i_eval += 1
+    counters[K_NOUT] = i_eval
+
+
+@_jit
+def _dense_coefficients(z, q):
+    """``Q = Z^T P`` (n, 3): the collocation polynomial ``y_old + Q [x, x^2, x^3]``."""
+    for j in range(z.shape[1]):
+        for k in range(3):
+            q[j, k] = z[0, j] * P[0, k] + z[1, j] * P[1, k] + z[2, j] * P[2, k]
+
+
+# =====================================================================================================
+# the integration loop
+# =====================================================================================================
+# Work arrays are stacked to keep the argument lists short: rows of ``vec`` (N_VEC, n) ...
+V_Y, V_F, V_YNEW, V_FNEW, V_W1, V_W2, V_W3, V_SCALE, V_FREAL, V_JFAC, V_SOLY = range(11)
+N_VEC = 11
+# ... and of ``stage`` (N_STAGE, 3, n): Newton guess Z0, stage increments Z, transformed W, stage
+# derivatives F and the Newton increment dW.
+S_Z0, S_Z, S_W, S_F, S_DW = range(5)
+N_STAGE = 5
+# Solver flags kept in a boolean array (mutated in place): Jacobian evaluated at the current step start,
+# LU factors valid for the current step size.
+F_CURRENT_JAC, F_LU_VALID = range(2)
+N_FLAGS = 2
+
+
+@_jit
+def _newton_with_jac_update(
+    fun,
+    jac,
+    use_jac,
+    t,
+    h,
+    params,
+    rtol,
+    atol,
+    newton_tol,
+    flags,
+    vec,
+    stage,
+    fc,
+    jac_mat,
+    lu_r,
+    lu_c,
+    piv,
+    counters,
+):
+    """Newton solve of one step; on failure with an outdated Jacobian, re-evaluate it and retry once.
+
+    Returns (converged, n_iter, rate).
+    """
+    y = vec[V_Y]
+    scale = vec[V_SCALE]
+    for j in range(y.shape[0]):
+        scale[j] = atol[j] + abs(y[j]) * rtol
+    converged = False
+    n_iter = 0
+    rate = np.nan
+    while not converged:
+        if not flags[F_LU_VALID]:
+            _factorize(jac_mat, h, lu_r, piv[0], lu_c, piv[1])
+            counters[K_NLU] += 2
+            flags[F_LU_VALID] = True
+        converged, n_iter, rate = _solve_collocation(
+            fun,
+            t,
+            y,
+            h,
+            stage[S_Z0],
+            scale,
+            newton_tol,
+            lu_r,
+            piv[0],
+            lu_c,
+            piv[1],
+            params,
+            stage[S_Z],
+            stage[S_W],
+            stage[S_F],
+            stage[S_DW],
+            vec[V_W1],
+            vec[V_FREAL],
+            fc,
+            counters,
+        )
+        if not converged:
+            if flags[F_CURRENT_JAC]:
+                break
+            _eval_jac(
+                fun,
+                jac,
+                use_jac,
+                t,
+                y,
+                vec[V_F],
+                params,
+                atol,
+                vec[V_JFAC],
+                jac_mat,
+                vec[V_W1],
+                vec[V_W2],
+                vec[V_W3],
+                counters,
+            )
+            flags[F_CURRENT_JAC] = True
+            flags[F_LU_VALID] = False
+    return converged, n_iter, rate
+
+
+@_jit
+def _attempt_step(
+    fun,
+    jac,
+    use_jac,
+    t,
+    t_bound,
+    direction,
+    h_abs,
+    h_abs_old,
+    error_norm_old,
+    has_old,
+    max_step,
+    flags,
+    has_sol,
+    sol_t_old,
+    sol_h,
+    rtol,
+    atol,
+    params,
+    newton_tol,
+    vec,
+    stage,
+    fc,
+    q,
+    jac_mat,
+    lu_r,
+    lu_c,
+    piv,
+    counters,
+):
+    """Try steps from ``t`` until one passes the error test (the first part of scipy's ``_step_impl``).
+
+    On success ``vec[V_YNEW]`` and ``stage[S_Z]`` hold the new state and stage increments.  Returns
+    (status, t_new, h_abs_used, n_iter, rate, error_norm, safety, use_old).
+    """
+    y = vec[V_Y]
+    y_new = vec[V_YNEW]
+    z = stage[S_Z]
+    min_step = 10 * abs(np.nextafter(t, direction * np.inf) - t)
+    use_old = has_old
+    h_try = h_abs
+    if h_try > max_step:
+        h_try = max_step
+        use_old = False
+    elif h_try < min_step:
+        h_try = min_step
+        use_old = False
+    rejected = False
+    t_new = t
+    n_iter = 0
+    rate = np.nan
+    error_norm = np.nan
+    safety = 0.0
+    status = STATUS_RUNNING
+    while True:
+        if np.isnan(h_try):
+            status = STATUS_NOT_FINITE
+            break
+        if h_try < min_step:
+            status = STATUS_TOO_SMALL_STEP
+            break
+        t_new = t + h_try * direction
+        if direction * (t_new - t_bound) > 0:
+            t_new = t_bound
+        h = t_new - t
+        h_try = abs(h)
+        _starting_guess(stage[S_Z0], t, h, y, sol_t_old, sol_h, vec[V_SOLY], q, has_sol)
+        converged, n_iter, rate = _newton_with_jac_update(
+            fun,
+            jac,
+            use_jac,
+            t,
+            h,
+            params,
+            rtol,
+            atol,
+            newton_tol,
+            flags,
+            vec,
+            stage,
+            fc,
+            jac_mat,
+            lu_r,
+            lu_c,
+            piv,
+            counters,
+        )
+        if not converged:
+            h_try *= 0.5
+            flags[F_LU_VALID] = False
+            counters[K_NREJ] += 1
+            continue
+        for j in range(y.shape[0]):
+            y_new[j] = y[j] + z[2, j]
+        ze, err, scale = vec[V_W1], vec[V_W2], vec[V_SCALE]
+        _error_weights(z, h, ze)
+        error_norm = _error_norm(lu_r, piv[0], vec[V_F], ze, y, y_new, rtol, atol, err, scale)
+        if rejected and error_norm > 1:
+            error_norm = _stiff_error_norm(
+                fun, t, y, ze, lu_r, piv[0], params, err, scale, vec[V_W3], counters
+            )
+        safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
+        if np.isnan(error_norm):
+            status = STATUS_NOT_FINITE
+            break
+        if error_norm <= 1:
+            break
+        factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old)
+        h_try *= max(MIN_FACTOR, safety * factor)
+        flags[F_LU_VALID] = False
+        rejected = True
+        counters[K_NREJ] += 1
+    return status, t_new, h_try, n_iter, rate, error_norm, safety, use_old
+
+
+@_jit
+def _finish_step(
+    fun,
+    jac,
+    use_jac,
+    t_new,
+    h_try,
+    h_abs_old,
+    n_iter,
+    rate,
+    error_norm,
+    error_norm_old,
+    use_old,
+    safety,
+    flags,
+    params,
+    atol,
+    vec,
+    stage,
+    q,
+    jac_mat,
+    counters,
+):
+    """After acceptance: next step factor, Jacobian update, dense-output coefficients, state update.
+
+    Returns (status, factor).
+    """
+    recompute_jac = n_iter > 2 and rate > 1e-3
+    factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old)
+    factor = min(MAX_FACTOR, safety * factor)
+    if not recompute_jac and factor < 1.2:
+        factor = 1.0
+    else:
+        flags[F_LU_VALID] = False
+    y_new = vec[V_YNEW]
+    f_new = vec[V_FNEW]
+    fun(t_new, y_new, params, f_new)
+    counters[K_NFEV] += 1
+    if not (_all_finite(y_new) and _all_finite(f_new)):
+        return STATUS_NOT_FINITE, factor
+    flags[F_CURRENT_JAC] = recompute_jac
+    if recompute_jac:
+        _eval_jac(
+            fun,
+            jac,
+            use_jac,
+            t_new,
+            y_new,
+            f_new,
+            params,
+            atol,
+            vec[V_JFAC],
+            jac_mat,
+            vec[V_W1],
+            vec[V_W2],
+            vec[V_W3],
+            counters,
+        )
+    _dense_coefficients(stage[S_Z], q)
+    _copy(vec[V_Y], vec[V_SOLY])
+    _copy(y_new, vec[V_Y])
+    _copy(f_new, vec[V_F])
+    counters[K_NSTEPS] += 1
+    return STATUS_RUNNING, factor
+
+
+@_jit
+def _radau_core(
+    fun,
+    jac,
+    use_jac,
+    t0,
+    t_bound,
+    y0,
+    t_eval,
+    rtol,
+    atol,
+    params,
+    first_step,
+    max_step,
+    max_steps,
+    y_out,
+    counters,
+):
+    """Integrate from ``t0`` to ``t_bound`` (``!= t0``); fill ``y_out`` at ``t_eval`` and ``counters``.
+
+    Returns the last time reached.
+    """
+    n = y0.shape[0]
+    direction = 1.0 if t_bound > t0 else -1.0
+    vec = np.empty((N_VEC, n))
+    stage = np.empty((N_STAGE, 3, n))
+    fc = np.empty(n, dtype=np.complex128)
+    jac_mat = np.empty((n, n))
+    lu_r = np.empty((n, n))
+    lu_c = np.empty((n, n), dtype=np.complex128)
+    piv = np.empty((2, n), dtype=np.int64)
+    q = np.zeros((n, 3))
+    y = vec[V_Y]
+    f = vec[V_F]
+    _copy(y0, y)
+    for j in range(n):
+        vec[V_JFAC, j] = np.sqrt(EPS)
+    t = t0
+    fun(t, y, params, f)
+    counters[K_NFEV] += 1
+    if not (_all_finite(y) and _all_finite(f)):
+        counters[K_STATUS] = STATUS_NOT_FINITE
+        return t
+    if first_step > 0:
+        h_abs = first_step
+    else:
+        h_abs = _select_initial_step(
+            fun, t, y, t_bound, max_step, f, direction, rtol, atol, params, vec[V_W1], vec[V_W2]
+        )
+        counters[K_NFEV] += 1
+    newton_tol = max(10 * EPS / rtol, min(0.03, rtol**0.5))
+    _eval_jac(
+        fun,
+        jac,
+        use_jac,
+        t,
+        y,
+        f,
+        params,
+        atol,
+        vec[V_JFAC],
+        jac_mat,
+        vec[V_W1],
+        vec[V_W2],
+        vec[V_W3],
+        counters,
+    )
+    flags = np.zeros(N_FLAGS, dtype=np.bool_)
+    flags[F_CURRENT_JAC] = True
+    h_abs_old = 0.0
+    error_norm_old = 0.0
+    has_old = False
+    has_sol = False
+    sol_t_old = t0
+    sol_h = 1.0
+    status = STATUS_RUNNING
+    while status == STATUS_RUNNING:
+        if counters[K_NSTEPS] >= max_steps:
+            status = STATUS_MAX_STEPS
+            break
+        status, t_new, h_try, n_iter, rate, error_norm, safety, use_old = _attempt_step(
+            fun,
+            jac,
+            use_jac,
+            t,
+            t_bound,
+            direction,
+            h_abs,
+            h_abs_old,
+            error_norm_old,
+            has_old,
+            max_step,
+            flags,
+            has_sol,
+            sol_t_old,
+            sol_h,
+            rtol,
+            atol,
+            params,
+            newton_tol,
+            vec,
+            stage,
+            fc,
+            q,
+            jac_mat,
+            lu_r,
+            lu_c,
+            piv,
+            counters,
+        )
+        if status != STATUS_RUNNING:
+            break
+        status, factor = _finish_step(
+            fun,
+            jac,
+            use_jac,
+            t_new,
+            h_try,
+            h_abs_old,
+            n_iter,
+            rate,
+            error_norm,
+            error_norm_old,
+            use_old,
+            safety,
+            flags,
+            params,
+            atol,
+            vec,
+            stage,
+            q,
+            jac_mat,
+            counters,
+        )
+        if status != STATUS_RUNNING:
+            break
+        h_abs_old = h_abs
+        error_norm_old = error_norm
+        has_old = True
+        h_abs = h_try * factor
+        sol_t_old = t
+        sol_h = t_new - t
+        has_sol = True
+        t = t_new
+        _write_dense(t_eval, direction, t, sol_t_old, sol_h, vec[V_SOLY], q, y_out, counters)
+        if direction * (t - t_bound) >= 0:
+            status = STATUS_SUCCESS
+    counters[K_STATUS] = status
+    return t
+
+
+@njit(JAC_SIGNATURE, cache=True, error_model="numpy")
+def _no_jac(t, y, params, out):
+    """Placeholder passed as ``jac`` when the Jacobian is computed by finite differences."""
+    out[:, :] = 0.0
+
+
+# =====================================================================================================
+# Python front end
+# =====================================================================================================
+def _check_callback(func: object, name: str) -> None:
+    if numba.config.DISABLE_JIT:  # debugging in plain Python: any callable of the same signature
+        if not callable(func):
+            raise TypeError(f"`{name}` must be callable")
+        return
+    if not isinstance(func, Dispatcher):
+        raise TypeError(f"`{name}` must be a numba @njit function, got {type(func).__name__}")
+
+
+def _as_tolerances(rtol: float, atol: float | np.ndarray, n: int) -> tuple[float, np.ndarray]:
+    """Validate the tolerances as scipy does (rtol raised to 100 eps, atol broadcast to shape (n,))."""
+    rtol = max(float(rtol), 100 * EPS)
+    atol_arr = np.ascontiguousarray(np.broadcast_to(np.asarray(atol, dtype=float), (n,)), dtype=float)
+    if np.any(atol_arr < 0):
+        raise ValueError("`atol` must be non-negative")
+    return rtol, atol_arr.copy()
+
+
+def _as_t_eval(t_eval: np.ndarray, t0: float, t_bound: float) -> np.ndarray:
+    t_eval = np.ascontiguousarray(np.asarray(t_eval, dtype=float).ravel())
+    lo, hi = min(t0, t_bound), max(t0, t_bound)
+    if np.any(t_eval < lo) or np.any(t_eval > hi):
+        raise ValueError("Values in `t_eval` are not within `t_span`.")
+    d = np.diff(t_eval)
+    if (t_bound >= t0 and np.any(d <= 0)) or (t_bound < t0 and np.any(d >= 0)):
+        raise ValueError("Values in `t_eval` are not properly sorted.")
+    return t_eval
+
+
+def _ensure_core_compiled() -> None:
+    """Compile (or load from cache) the single core specialisation and forbid any other."""
+    if not isinstance(_radau_core, Dispatcher):  # NUMBA_DISABLE_JIT=1: plain Python (debugging)
+        return
+    if not _radau_core.signatures:
+        _radau_core.compile(_CORE_SIGNATURE.args)
+    _radau_core.disable_compile()
+
+
+def solve_radau(
+    fun: Dispatcher,
+    t_span: tuple[float, float],
+    y0: np.ndarray,
+    t_eval: np.ndarray,
+    *,
+    rtol: float = 1e-8,
+    atol: float | np.ndarray = 1e-10,
+    params: np.ndarray | None = None,
+    jac: Dispatcher | None = None,
+    first_step: float | None = None,
+    max_step: float = np.inf,
+    max_steps: int = 50_000_000,
+) -> RadauResult:
+    """Integrate ``y' = fun(t, y)`` over ``t_span`` with the Radau IIA method; sample at ``t_eval``.
+
+    ``fun(t, y, params, out)`` and ``jac(t, y, params, out2d)`` are numba ``@njit`` functions (see the
+    module docstring); ``jac=None`` uses scipy's finite-difference Jacobian.  ``atol`` is a scalar or an
+    array of shape (n,).  ``max_steps`` bounds the number of accepted steps (status -2 when reached).
+    """
+    _check_callback(fun, "fun")
+    if jac is not None:
+        _check_callback(jac, "jac")
+    t0, t_bound = float(t_span[0]), float(t_span[1])
+    y0_arr = np.array(y0, dtype=float).ravel()
+    n = y0_arr.shape[0]
+    if n == 0:
+        raise ValueError("`y0` must not be empty")
+    rtol_v, atol_arr = _as_tolerances(rtol, atol, n)
+    t_ev = _as_t_eval(t_eval, t0, t_bound)
+    if not max_step > 0:
+        raise ValueError("`max_step` must be positive.")
+    if first_step is not None and not 0 < first_step <= abs(t_bound - t0):
+        raise ValueError("`first_step` must be positive and not exceed the interval.")
+    par = np.zeros(0) if params is None else np.ascontiguousarray(params, dtype=float).ravel()
+    if t0 == t_bound:  # nothing to integrate: every t_eval point equals t0
+        return RadauResult(
+            t=t_ev.copy(),
+            y=np.tile(y0_arr, (t_ev.shape[0], 1)),
+            status=STATUS_SUCCESS,
+            message=_MESSAGES[STATUS_SUCCESS],
+            nfev=0,
+            njev=0,
+            nlu=0,
+            nsteps=0,
+            nrejected=0,
+        )
+    y_out = np.full((t_ev.shape[0], n), np.nan)
+    counters = np.zeros(N_COUNTERS, dtype=np.int64)
+    n_at_t0 = int(np.count_nonzero(t_ev == t0))  # leading points (t_eval is sorted)
+    y_out[:n_at_t0] = y0_arr
+    counters[K_NOUT] = n_at_t0
+    _ensure_core_compiled()
+    t_last = _radau_core(
+        fun,
+        _no_jac if jac is None else jac,
+        jac is not None,
+        t0,
+        t_bound,
+        y0_arr,
+        t_ev,
+        rtol_v,
+        atol_arr,
+        par,
+        0.0 if first_step is None else float(first_step),
+        float(max_step),
+        int(max_steps),
+        y_out,
+        counters,
+    )
+    status = int(counters[K_STATUS])
+    message = _MESSAGES[status]
+    if status != STATUS_SUCCESS:
+        message = f"{message} (stopped at t = {t_last!r})"
+    n_out = int(counters[K_NOUT])
+    if n_out < t_ev.shape[0]:
+        t_ev, y_out = t_ev[:n_out].copy(), y_out[:n_out].copy()
+    return RadauResult(
+        t=t_ev,
+        y=y_out,
+        status=status,
+        message=message,
+        nfev=int(counters[K_NFEV]),
+        njev=int(counters[K_NJEV]),
+        nlu=int(counters[K_NLU]),
+        nsteps=int(counters[K_NSTEPS]),
+        nrejected=int(counters[K_NREJ]),
+    )

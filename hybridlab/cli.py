@@ -1,0 +1,115 @@
+"""The `hybridlab` command. Argument parsing and turning errors into one-line messages live only here."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from hybridlab.errors import ConfigError, HybridlabError
+
+
+def _positive(name: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
+        if not math.isfinite(v) or v <= 0:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be a positive finite number")
+        return v
+
+    return parse
+
+
+def _non_negative(name: str) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
+        if not math.isfinite(v) or v < 0:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be a finite number >= 0")
+        return v
+
+    return parse
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports a bad argument as one line and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"hybridlab: error: {message}\n")
+
+
+def _solver_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--rtol", type=_positive("--rtol"), default=1e-8, help="relative tolerance (1e-8)")
+    p.add_argument("--atol", type=_positive("--atol"), default=1e-10, help="absolute tolerance (1e-10)")
+    p.add_argument("--dt-out", type=_positive("--dt-out"), default=0.01, help="output step (0.01)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog="hybridlab", description="Hybrid-test emulator of the station boom crane.")
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("simulate", help="monolithic run of one system and the paper's error norms against RS")
+    s.add_argument("--system", default="HS1", help="RS, HS1, HS2 or HS3 (default HS1)")
+    s.add_argument(
+        "--omega", type=_non_negative("--omega"), default=1.75, help="ground frequency Omega (1.75)"
+    )
+    s.add_argument(
+        "--amplitude", type=_non_negative("--amplitude"), default=0.1, help="ground amplitude A (0.1)"
+    )
+    s.add_argument("--duration", type=_positive("--duration"), default=200.0, help="end time (200)")
+    s.add_argument("--json", action="store_true", help="print the norms as JSON")
+    s.add_argument("--out", type=Path, help="save the time series (.npz or .csv)")
+    _solver_args(s)
+
+    m = sub.add_parser("modes", help="linear modes about static equilibrium and the free-vibration peaks")
+    m.add_argument("--system", default="RS", help="RS, HS1, HS2 or HS3 (default RS)")
+    m.add_argument("--duration", type=_positive("--duration"), default=400.0, help="free-vibration run (400)")
+    m.add_argument("--peaks", type=int, default=8, help="number of spectrum peaks (8)")
+    m.add_argument("--json", action="store_true", help="print as JSON")
+
+    d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
+    d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "simulate":
+            from hybridlab.commands import simulate_command
+
+            return simulate_command(args)
+        if args.command == "modes":
+            from hybridlab.commands import modes_command
+
+            return modes_command(args)
+        from hybridlab.mechanics.derive import main as derive_main
+
+        return derive_main(["--out", str(args.out)] if args.out else [])
+    except ConfigError as e:
+        print(f"hybridlab: error: {e}", file=sys.stderr)
+        return 2
+    except HybridlabError as e:
+        print(f"hybridlab: run failed: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("hybridlab: interrupted", file=sys.stderr)
+        return 130
+    except OSError as e:
+        print(f"hybridlab: error: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
+        return 1
+
+
+def dump_json(obj: object) -> str:
+    return json.dumps(obj, indent=2, allow_nan=True)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,23 @@
+"""The two kinds of failure hybridlab reports (as mosaik does): setup errors and run errors.
+
+Library code raises these; only the command-line entry point turns them into a one-line message and an
+exit code.
+"""
+
+from __future__ import annotations
+
+
+class HybridlabError(Exception):
+    """Base class of every error hybridlab raises on purpose."""
+
+
+class ConfigError(HybridlabError, ValueError):
+    """The configuration is invalid. Carries every problem found, not just the first."""
+
+    def __init__(self, problems: list[str] | str) -> None:
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("; ".join(self.problems))
+
+
+class RunError(HybridlabError, RuntimeError):
+    """A valid configuration failed while running (solver failure, non-finite state, ...)."""

@@ -1,0 +1,1 @@
+"""MCAP recorder, replay and Rerun export. Not built yet."""
