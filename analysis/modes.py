@@ -60,6 +60,29 @@ def static_equilibrium(sys_: System, params: CraneParameters) -> np.ndarray:
     raise RunError(f"{sys_.name}: static equilibrium not found (residual {np.max(np.abs(acc)):.3g})")
 
 
+def relax_stiff(
+    sys_: System, params: CraneParameters, y: np.ndarray, names: tuple[str, ...] = ("dR", "gamma")
+) -> np.ndarray:
+    """`y` with the stiff coordinates (cable stretch, boom bending) moved to their quasi-static values.
+
+    The other coordinates and all rates are kept; the stiff ones are set so that their accelerations
+    vanish, so a start at rest does not ring the cable (8,900 rad/s) and boom (590 rad/s) modes.
+    """
+    p = sys_.parameter_vector(params)
+    y = y.copy()
+    idx = [sys_.coordinates.index(n) for n in names]
+    nq = sys_.nq
+    f = np.empty_like(y)
+    for _ in range(20):
+        sys_.module.rhs_ideal(0.0, y, p, f)
+        acc = f[[nq + i for i in idx]]
+        if np.max(np.abs(acc)) < 1e-12:
+            return y
+        J = _jacobian(sys_, y, p, True)[np.ix_([nq + i for i in idx], idx)]
+        y[idx] -= np.linalg.solve(J, acc)
+    raise RunError(f"{sys_.name}: quasi-static stiff coordinates not found (residual {np.max(np.abs(acc)):.3g})")
+
+
 def linear_modes(system: str, params: CraneParameters | None = None) -> list[Mode]:
     """Modes of the linearised system about static equilibrium, sorted by frequency.
 

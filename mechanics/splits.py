@@ -23,7 +23,7 @@ from hybridlab.errors import ConfigError
 
 MEMBERS: tuple[str, ...] = ("support", "cabin", "boom")
 JOINTS: tuple[str, ...] = ("base", "boom")  # JOINTS[i] joins MEMBERS[i] (upstream) to MEMBERS[i+1]
-MEMBER_DOF = {"support": 8, "cabin": 3, "boom": 4}  # dof of a member whose base is not free: 8, 0, 4
+MEMBER_DOF = {"support": 8, "cabin": 0, "boom": 4}  # own dof, not counting a free base pose
 POSE_DOF = 3
 
 
