@@ -33,7 +33,9 @@ def frames(v: dict[str, float], q: dict[str, float], ug: np.ndarray) -> dict[str
     return {"x_r": x_r, "x_b": x_b, "x_m": x_t + R * e_R, "R1": R1, "B": B, "u": np.array(u)}
 
 
-def reference_energy(v: dict[str, float], q0: np.ndarray, qd: np.ndarray, g: np.ndarray) -> tuple[float, float]:
+def reference_energy(
+    v: dict[str, float], q0: np.ndarray, qd: np.ndarray, g: np.ndarray
+) -> tuple[float, float]:
     names = rs_body.COORDINATES
     h = 1e-6
 

@@ -77,7 +77,9 @@ def test_actuator_starts_without_transient(system: str, paper: CraneParameters) 
     for start in (y0, careless):
         sol = simulate(system, paper, duration=0.2, options=SolverOptions(dt_out=0.01), y0=start)
         cut = sol.system.split.cuts[0]
-        gaps.append(np.max(np.abs(sol.interface(cut.joint, "C")[:, :3] - sol.interface(cut.joint, "P")[:, :3])))
+        gaps.append(
+            np.max(np.abs(sol.interface(cut.joint, "C")[:, :3] - sol.interface(cut.joint, "P")[:, :3]))
+        )
     assert gaps[0] < 1e-3
     assert gaps[1] > 10 * gaps[0]
 
@@ -120,3 +122,24 @@ def test_unforced_spectrum_has_the_papers_two_peaks(paper: CraneParameters) -> N
     assert near and all(m.zeta > 0.1 for m in near)
     swing = [m for m in modes if abs(m.omega - w1) < 0.05 or abs(m.omega - w2) < 0.05]
     assert len(swing) == 2 and all(m.zeta < 0.01 for m in swing)
+
+
+def test_cabin_height_shifts_energy_only(paper: CraneParameters) -> None:
+    """l_q (paper-notes N3) moves U by (m_r + m_b + m_m) g l_q and changes no motion."""
+    opts = SolverOptions(dt_out=0.05)
+    low = dataclasses.replace(paper, lengths=dataclasses.replace(paper.lengths, l_q=0.0))
+    a = simulate("RS", paper, duration=2.0, options=opts)
+    b = simulate("RS", low, duration=2.0, options=opts)
+    np.testing.assert_allclose(a.y, b.y, rtol=0, atol=1e-12)
+    m = paper.inertias
+    shift = (m.m_r + m.m_b + m.m_m) * paper.g * paper.lengths.l_q
+    np.testing.assert_allclose(a.energy() - b.energy(), shift, rtol=1e-12)
+
+
+def test_table_a5_puts_the_interfaces_where_the_ground_is(paper: CraneParameters) -> None:
+    """u_gx = 1 and u_g2(0) = A: both sides of the HS1 cut start at x = 1, y = 0.1 (paper-notes N4)."""
+    sys_ = load_system("HS1")
+    obs = sys_.observe(0.0, sys_.initial_state(paper), sys_.parameter_vector(paper))
+    for side in ("upstream", "downstream"):
+        x, y = (obs[sys_.observables.index(f"base.{side}.{c}")] for c in ("x", "y"))
+        assert (x, y) == (1.0, pytest.approx(0.1))

@@ -17,7 +17,9 @@ def test_bodies_of_each_split() -> None:
 
 def test_literal_eq_157_is_over_constrained() -> None:
     """Six prescribed channels on the three-dof rigid cabin (paper-notes N7) cannot be imposed."""
-    literal = Split("HS3-literal", (Cut("base", "downstream"), Cut("boom", "upstream")), frozenset({"cabin"}), "")
+    literal = Split(
+        "HS3-literal", (Cut("base", "downstream"), Cut("boom", "upstream")), frozenset({"cabin"}), ""
+    )
     with pytest.raises(ConfigError, match="body cabin has 3 dof but 6 driven channels"):
         _validate(literal)
 

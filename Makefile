@@ -1,0 +1,26 @@
+# The two commands of README.md. Each sets up its own virtual environment on first use.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+
+.PHONY: run test lint bench derive
+
+$(BIN)/hybridlab: pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[dev]'
+	touch $@
+
+# The main job: HS1 at Omega = 1.75 against the reference system, with the paper's error norms.
+run: $(BIN)/hybridlab
+	$(BIN)/hybridlab simulate --system HS1 --omega 1.75 --duration 200
+
+test: $(BIN)/hybridlab
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest
+
+bench: $(BIN)/hybridlab
+	$(BIN)/python benchmarks/bench_monolithic.py --duration 1000 --omega 1.75 --system HS1
+
+derive: $(BIN)/hybridlab
+	$(BIN)/hybridlab derive
