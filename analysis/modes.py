@@ -10,12 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from hybridlab.analysis.monolithic import STATE_COORDINATES, SolverOptions, simulate
-from hybridlab.analysis.systems import System, load_system
-from hybridlab.mechanics.parameters import CraneParameters
 from scipy.signal import find_peaks
 
+from hybridlab.analysis.monolithic import STATE_COORDINATES, SolverOptions, simulate
+from hybridlab.analysis.systems import System, load_system
 from hybridlab.errors import RunError
+from hybridlab.mechanics.parameters import CraneParameters
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,9 @@ def relax_stiff(
             return y
         J = _jacobian(sys_, y, p, True)[np.ix_([nq + i for i in idx], idx)]
         y[idx] -= np.linalg.solve(J, acc)
-    raise RunError(f"{sys_.name}: quasi-static stiff coordinates not found (residual {np.max(np.abs(acc)):.3g})")
+    raise RunError(
+        f"{sys_.name}: quasi-static stiff coordinates not found (residual {np.max(np.abs(acc)):.3g})"
+    )
 
 
 def linear_modes(system: str, params: CraneParameters | None = None) -> list[Mode]:

@@ -1,1 +1,1 @@
-"""Lab-role processes (computational, actuator/controller, physical, coordinator): see issue "distributed lockstep emulator". Not built yet."""
+"""Lab-role processes (computational, actuator/controller, physical, coordinator). Not built yet."""

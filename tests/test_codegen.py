@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("sympy")
 
-from hybridlab.mechanics.derive import GENERATED, generate  # noqa: E402
+from hybridlab.mechanics.derive import GENERATED, generate
 
 
 def test_regenerating_gives_the_committed_code() -> None:

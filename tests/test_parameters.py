@@ -46,10 +46,10 @@ def test_stiffness_matrix_must_be_positive_definite() -> None:
 
 
 def test_unknown_system_names_the_value() -> None:
-    with pytest.raises(ConfigError, match="unknown system 'HS4' .expected one of RS, HS1, HS2, HS3."):
+    with pytest.raises(ConfigError, match=r"unknown system 'HS4' \(expected one of RS, HS1, HS2, HS3\)"):
         get_split("HS4")
 
 
 def test_negative_frequency_rejected(paper: CraneParameters) -> None:
-    with pytest.raises(ConfigError, match="excitation.Omega = -1.0 must be >= 0"):
+    with pytest.raises(ConfigError, match=r"excitation\.Omega = -1\.0 must be >= 0"):
         paper.with_excitation(Omega=-1.0)

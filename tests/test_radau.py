@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hybridlab.analysis.radau import RadauResult, solve_radau
 from numba import njit
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
+
+from hybridlab.analysis.radau import RadauResult, solve_radau
 
 
 def rel_err(y: np.ndarray, y_ref: np.ndarray) -> float:
