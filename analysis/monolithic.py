@@ -10,10 +10,10 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
-from hybridlab.analysis.systems import Side, System, load_system
-from hybridlab.mechanics.parameters import CraneParameters
 
+from hybridlab.analysis.systems import Side, System, load_system
 from hybridlab.errors import ConfigError, RunError
+from hybridlab.mechanics.parameters import CraneParameters
 
 # The reference system's coordinates in the order of Appendix B, Eq. (B.1).
 STATE_COORDINATES = ("R", "phi", "theta", "gamma", "u1", "u2", "u3", "u4", "u5", "u6", "u7", "u8")

@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from hybridlab.analysis.monolithic import Solution
 
+from hybridlab.analysis.monolithic import Solution
 from hybridlab.errors import ConfigError
 
 

@@ -11,6 +11,7 @@ from types import ModuleType
 from typing import Literal
 
 import numpy as np
+
 from hybridlab.mechanics.actuator import initial_state as actuator_initial_state
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.splits import JOINTS, MEMBERS, Split, get_split

@@ -14,8 +14,9 @@ The state starts at rest on its command (paper-notes N5): u_p = u_c, w = u_c', z
 from __future__ import annotations
 
 import numpy as np
-from hybridlab.mechanics.parameters import Actuator
 from numba import njit
+
+from hybridlab.mechanics.parameters import Actuator
 
 
 @njit(cache=True)
