@@ -55,7 +55,7 @@ class Solution:
     observed: np.ndarray
     ideal: bool
     wall_time: float
-    stats: dict[str, int] = field(default_factory=dict)
+    stats: dict[str, float] = field(default_factory=dict)
 
     def coordinate(self, name: str) -> np.ndarray:
         if name == "R":
@@ -149,6 +149,8 @@ def simulate(
     wall = time.perf_counter() - start
     if not np.all(np.isfinite(y)):
         raise RunError(f"{system}: the state became non-finite")
+    # How close the payload came to the pole of its spherical coordinates (paper-notes N10).
+    stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
     observed = np.empty((t_eval.size, len(sys_.observables)))
     for i, ti in enumerate(t_eval):
         sys_.module.observe(ti, y[i], p, ideal, observed[i])

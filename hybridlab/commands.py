@@ -15,6 +15,8 @@ from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.splits import get_split
 
+POLE_WARNING = 0.1
+
 
 def _options(args: argparse.Namespace) -> SolverOptions:
     return SolverOptions(rtol=args.rtol, atol=args.atol, dt_out=args.dt_out)
@@ -73,6 +75,12 @@ def simulate_command(args: argparse.Namespace) -> int:
     )
     if args.out is not None:
         print(f"  time series: {args.out}")
+    near_pole = min(hyb.stats["min_abs_sin_phi"], ref.stats["min_abs_sin_phi"])
+    if near_pole < POLE_WARNING:
+        print(
+            f"  warning: the payload came within |sin(phi)| = {near_pole:.3g} of the pole of its spherical"
+            " coordinates (docs/paper-notes.md N10)"
+        )
     return 0
 
 
