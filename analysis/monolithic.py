@@ -118,26 +118,50 @@ def simulate(
     if options.method == "radau":
         from hybridlab.analysis.radau import solve_radau
 
+        # Beyond scipy's algorithm (see hybridlab.analysis.radau): finite-difference increments on the
+        # scale of the error test (scipy's adaptive ones collapse on the stiff rows and let the rounding
+        # of the O(1) interface offsets swamp the other rows), Jacobians not renewed for a single slow
+        # Newton step right after the last one, and Newton systems reduced by q' = qd.
         res = solve_radau(
-            fun, (0.0, float(duration)), y_start, t_eval, rtol=options.rtol, atol=options.atol, params=p
+            fun,
+            (0.0, float(duration)),
+            y_start,
+            t_eval,
+            rtol=options.rtol,
+            atol=options.atol,
+            params=p,
+            fd_scale=options.atol / options.rtol,
+            min_jac_age=10,
+            second_order=sys_.nq,
         )
         if res.status != 0:
             raise RunError(f"{system} solver stopped at t <= {duration}: {res.message}")
         y = res.y
         stats = {"nsteps": res.nsteps, "nfev": res.nfev, "njev": res.njev, "nlu": res.nlu}
     else:
-        from scipy.integrate import solve_ivp
+        from scipy.integrate import Radau, solve_ivp
+
+        counts = {"nsteps": 0, "nfev": 0}  # nfev: every call (scipy's own omits the finite differences)
 
         def f(t: float, yy: np.ndarray) -> np.ndarray:
+            counts["nfev"] += 1
             out = np.empty_like(yy)
             fun(t, yy, p, out)
             return out
+
+        class CountingRadau(Radau):
+            """scipy's Radau, counting accepted steps (solve_ivp reports only the t_eval points)."""
+
+            def _step_impl(self) -> tuple[bool, str | None]:
+                success, message = super()._step_impl()
+                counts["nsteps"] += int(success)
+                return success, message
 
         sol = solve_ivp(
             f,
             (0.0, float(duration)),
             y_start,
-            method="Radau",
+            method=CountingRadau,
             t_eval=t_eval,
             rtol=options.rtol,
             atol=options.atol,
@@ -145,7 +169,7 @@ def simulate(
         if sol.status != 0:
             raise RunError(f"{system} solver failed: {sol.message}")
         y = sol.y.T
-        stats = {"nsteps": int(sol.t.size), "nfev": int(sol.nfev), "njev": int(sol.njev), "nlu": int(sol.nlu)}
+        stats = {**counts, "njev": int(sol.njev), "nlu": int(sol.nlu)}
     wall = time.perf_counter() - start
     if not np.all(np.isfinite(y)):
         raise RunError(f"{system}: the state became non-finite")

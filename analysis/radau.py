@@ -52,12 +52,22 @@ with status -3 as soon as the state, its derivative or the error estimate is not
 grows without bound but stays finite (``y' = y**2`` through its pole) ends, as in SciPy, with status -1
 (step size too small) once the step falls below 10 ulp of ``t``.
 
-Caveat for stiff mechanical models: the finite-difference Jacobian (``num_jac``) of a system with a very
-stiff spring is inaccurate when it is evaluated at a large state (the rounding error of ``k_stiff * y`` is
-divided by a step ~1e-8 |y|).  Newton then converges slowly, which triggers many Jacobian re-evaluations
-and Newton failures (oscillator pair of the tests, 7300 and 1.8 rad/s, to t = 50: 3,660 Jacobians and
-29,048 LUs with finite differences, 3 and 2,906 with ``jac``); SciPy's Radau behaves the same way.  Pass
-an analytic ``jac`` for such models.
+Caveat for stiff mechanical models, and the options that cure it: scipy's finite-difference Jacobian
+(``num_jac``) adapts each column's increment to the row with the largest change, which in a system with
+a very stiff spring is the stiff row; the factor then collapses to ~1e3 eps and a column of a state near
+zero is differenced with steps ~1e-18, so the rounding noise of every other row (of size eps times the
+O(1) terms of the state: an offset of the free base of a substructure, an actuator position) divided by
+that step swamps those columns.  Newton then converges slowly or fails even with a fresh Jacobian,
+which triggers many Jacobian re-evaluations and step reductions (oscillator pair of the tests, 7300 and
+1.8 rad/s, to t = 50: 3,660 Jacobians and 29,048 LUs; HS1 of the crane to t = 200: 7,627 and 24,368);
+SciPy's Radau behaves the same way.  Shifting the state by its initial value does not help (the noise is
+in ``fun``, not in the increments).  Pass ``fd_scale`` (fixed increments ``sqrt(eps) max(|y_j|,
+fd_scale_j)``, e.g. ``atol / rtol``): 33 Jacobians and 3,154 LUs for the pair, 3,051 and 9,076 for HS1,
+at the same accuracy; or pass an analytic ``jac``.  Two further options help mechanical models:
+``min_jac_age`` (a single slow Newton step right after a Jacobian evaluation is nonlinearity within the
+step, not an outdated Jacobian) and ``second_order`` (Newton systems of n - m unknowns when
+``y[:m]' = y[m:2m]``, Hairer & Wanner's ``M1 = M2`` option).  All three are off by default, which keeps
+the algorithm step for step identical to SciPy's.
 """
 
 from __future__ import annotations
@@ -112,6 +122,7 @@ NUM_JAC_DIFF_BIG = EPS**0.25
 NUM_JAC_MIN_FACTOR = 1e3 * EPS
 NUM_JAC_FACTOR_INCREASE = 10.0
 NUM_JAC_FACTOR_DECREASE = 0.1
+SQRT_EPS = EPS**0.5
 
 # --- status codes and counters -----------------------------------------------------------------------
 STATUS_RUNNING = 1
@@ -127,7 +138,8 @@ _MESSAGES = {
 }
 # indices into the int64 counter array filled by the core
 K_NFEV, K_NJEV, K_NLU, K_NSTEPS, K_NREJ, K_STATUS, K_NOUT = 0, 1, 2, 3, 4, 5, 6
-N_COUNTERS = 7
+K_JAC_AGE = 7  # internal: accepted steps since the last Jacobian evaluation
+N_COUNTERS = 8
 
 # --- numba signatures ---------------------------------------------------------------------------------
 _f8 = types.float64
@@ -149,6 +161,9 @@ _CORE_SIGNATURE = types.float64(
     _f8,  # first_step (<= 0: automatic)
     _f8,  # max_step
     types.int64,  # max_steps
+    _vec,  # fd_scale (empty: scipy's adaptive finite differences)
+    types.int64,  # min_jac_age
+    types.int64,  # m1 (second-order structure; 0: none)
     _mat,  # y_out
     types.int64[::1],  # counters
 )
@@ -239,19 +254,56 @@ def _lu_solve(lu, piv, b):
 
 
 @_jit
-def _factorize(jac_mat, h, lu_r, piv_r, lu_c, piv_c):
-    """Factor the real ``MU_REAL/h I - J`` and the complex ``MU_COMPLEX/h I - J`` iteration matrices."""
-    n = jac_mat.shape[0]
-    m_real = MU_REAL / h
-    m_complex = MU_COMPLEX / h
-    for i in range(n):
-        for j in range(n):
-            lu_r[i, j] = -jac_mat[i, j]
-            lu_c[i, j] = -jac_mat[i, j]
-        lu_r[i, i] += m_real
-        lu_c[i, i] += m_complex
-    _lu_factor(lu_r, piv_r)
-    _lu_factor(lu_c, piv_c)
+def _factorize_one(jac_mat, m_over_h, lu, piv, coupling, scale):
+    """Factor ``m/h I - J`` (``m`` = ``MU_REAL`` or ``MU_COMPLEX``), reduced by the ``m1`` leading rows.
+
+    ``m1 = coupling.shape[1]``: when ``y[:m1]' = y[m1:2 m1]`` (first-order form of a second-order
+    system) the first ``m1`` rows of ``J`` are ``[0 I 0]`` and the unknowns ``x[:m1]`` are eliminated
+    (Hairer & Wanner's ``M1 = M2`` option of RADAU5): with ``c = h/m`` and ``J21 = J[m1:, :m1]``,
+    ``lu`` factors the ``(n - m1)``-matrix ``m/h I - J[m1:, m1:] - c J21 E`` (``E`` picks the rates
+    ``x[m1:2 m1]``), ``coupling = c J21`` and ``scale[0] = c``.  ``m1 = 0`` is the full matrix.
+    """
+    m1 = coupling.shape[1]
+    nr = lu.shape[0]
+    c = 1.0 / m_over_h
+    scale[0] = c
+    for i in range(nr):
+        for j in range(nr):
+            lu[i, j] = -jac_mat[m1 + i, m1 + j]
+        for j in range(m1):
+            coupling[i, j] = c * jac_mat[m1 + i, j]
+            lu[i, j] -= coupling[i, j]
+        lu[i, i] += m_over_h
+    _lu_factor(lu, piv)
+
+
+@_jit
+def _factorize(jac_mat, h, it_r, it_c):
+    """Factor the real ``MU_REAL/h I - J`` and the complex ``MU_COMPLEX/h I - J`` iteration matrices.
+
+    ``it_r``/``it_c`` are the tuples ``(lu, piv, coupling, scale)`` of :func:`_factorize_one`.
+    """
+    _factorize_one(jac_mat, MU_REAL / h, it_r[0], it_r[1], it_r[2], it_r[3])
+    _factorize_one(jac_mat, MU_COMPLEX / h, it_c[0], it_c[1], it_c[2], it_c[3])
+
+
+@_jit
+def _solve_iteration(it, b):
+    """Solve ``(m/h I - J) x = b`` in place with the factors ``it`` of :func:`_factorize_one`."""
+    lu, piv, coupling, scale = it
+    m1 = coupling.shape[1]
+    if m1 == 0:
+        _lu_solve(lu, piv, b)
+        return
+    for i in range(lu.shape[0]):
+        s = b[m1 + i]
+        for j in range(m1):
+            s += coupling[i, j] * b[j]
+        b[m1 + i] = s
+    _lu_solve(lu, piv, b[m1:])
+    c = scale[0]
+    for j in range(m1):
+        b[j] = c * (b[j] + b[m1 + j])
 
 
 # =====================================================================================================
@@ -384,13 +436,40 @@ def _num_jac(fun, t, y, f, threshold, factor, params, jac_mat, ytmp, f_new, f_ne
 
 
 @_jit
-def _eval_jac(fun, jac, use_jac, t, y, f, params, atol, jac_factor, jac_mat, w1, w2, w3, counters):
+def _num_jac_fixed(fun, t, y, f, fd_scale, params, jac_mat, ytmp, f_new):
+    """Forward differences with fixed increments ``h_j = sqrt(eps) max(|y_j|, fd_scale_j)``.
+
+    ``fd_scale_j`` is the magnitude on which component ``j`` is "typical", so the increment is neither
+    made tiny by a component that happens to be near zero nor adapted to the row with the largest
+    change (the stiff one) at the expense of the others (see the module docstring).
+    Returns the number of ``fun`` evaluations.
+    """
+    n = y.shape[0]
+    _copy(y, ytmp)
+    for j in range(n):
+        hj = (y[j] + SQRT_EPS * max(fd_scale[j], abs(y[j]))) - y[j]
+        ytmp[j] = y[j] + hj
+        fun(t, ytmp, params, f_new)
+        ytmp[j] = y[j]
+        for i in range(n):
+            jac_mat[i, j] = (f_new[i] - f[i]) / hj
+    return n
+
+
+@_jit
+def _eval_jac(fun, jac, use_jac, t, y, f, params, atol, flags, vec, jac_mat, counters):
     """Evaluate the Jacobian analytically or by finite differences; update the counters."""
     counters[K_NJEV] += 1
+    counters[K_JAC_AGE] = 0
     if use_jac:
         jac(t, y, params, jac_mat)
+    elif flags[F_FD_FIXED]:
+        fd_scale = vec[V_FDSCALE]
+        counters[K_NFEV] += _num_jac_fixed(fun, t, y, f, fd_scale, params, jac_mat, vec[V_W1], vec[V_W2])
     else:
-        counters[K_NFEV] += _num_jac(fun, t, y, f, atol, jac_factor, params, jac_mat, w1, w2, w3)
+        counters[K_NFEV] += _num_jac(
+            fun, t, y, f, atol, vec[V_JFAC], params, jac_mat, vec[V_W1], vec[V_W2], vec[V_W3]
+        )
 
 
 # =====================================================================================================
@@ -414,7 +493,7 @@ def _starting_guess(z0, t, h, y, sol_t_old, sol_h, sol_y_old, q, has_sol):
 
 
 @_jit
-def _newton_increment(f_st, w, h, lu_r, piv_r, lu_c, piv_c, dw, f_real, f_complex):
+def _newton_increment(f_st, w, h, it_r, it_c, dw, f_real, f_complex):
     """Solve the transformed linear systems for the Newton increment ``dW`` (3, n)."""
     n = w.shape[1]
     m_real = MU_REAL / h
@@ -429,8 +508,8 @@ def _newton_increment(f_st, w, h, lu_r, piv_r, lu_c, piv_c, dw, f_real, f_comple
             + TI_COMPLEX[2] * f_st[2, j]
             - m_complex * (w[1, j] + 1j * w[2, j])
         )
-    _lu_solve(lu_r, piv_r, f_real)
-    _lu_solve(lu_c, piv_c, f_complex)
+    _solve_iteration(it_r, f_real)
+    _solve_iteration(it_c, f_complex)
     for j in range(n):
         dw[0, j] = f_real[j]
         dw[1, j] = f_complex[j].real
@@ -446,10 +525,8 @@ def _solve_collocation(
     z0,
     scale,
     tol,
-    lu_r,
-    piv_r,
-    lu_c,
-    piv_c,
+    it_r,
+    it_c,
     params,
     z,
     w,
@@ -483,7 +560,7 @@ def _solve_collocation(
         counters[K_NFEV] += 3
         if not _all_finite(f_st):
             break
-        _newton_increment(f_st, w, h, lu_r, piv_r, lu_c, piv_c, dw, f_real, f_complex)
+        _newton_increment(f_st, w, h, it_r, it_c, dw, f_real, f_complex)
         s = 0.0
         for i in range(3):
             for j in range(n):
@@ -515,17 +592,17 @@ def _error_weights(z, h, ze):
 
 
 @_jit
-def _error_norm(lu_r, piv_r, f, ze, y, y_new, rtol, atol, err, scale):
+def _error_norm(it_r, f, ze, y, y_new, rtol, atol, err, scale):
     """Embedded error ``err = (MU_REAL/h I - J)^-1 (f + ZE)``; returns its scaled RMS norm."""
     for j in range(y.shape[0]):
         err[j] = f[j] + ze[j]
         scale[j] = atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol
-    _lu_solve(lu_r, piv_r, err)
+    _solve_iteration(it_r, err)
     return _scaled_rms(err, scale)
 
 
 @_jit
-def _stiff_error_norm(fun, t, y, ze, lu_r, piv_r, params, err, scale, ftmp, counters):
+def _stiff_error_norm(fun, t, y, ze, it_r, params, err, scale, ftmp, counters):
     """Improved estimate after a rejection: ``err = (MU_REAL/h I - J)^-1 (f(t, y + err) + ZE)``."""
     for j in range(y.shape[0]):
         err[j] = y[j] + err[j]
@@ -533,7 +610,7 @@ def _stiff_error_norm(fun, t, y, ze, lu_r, piv_r, params, err, scale, ftmp, coun
     counters[K_NFEV] += 1
     for j in range(y.shape[0]):
         err[j] = ftmp[j] + ze[j]
-    _lu_solve(lu_r, piv_r, err)
+    _solve_iteration(it_r, err)
     return _scaled_rms(err, scale)
 
 
@@ -565,16 +642,17 @@ def _dense_coefficients(z, q):
 # the integration loop
 # =====================================================================================================
 # Work arrays are stacked to keep the argument lists short: rows of ``vec`` (N_VEC, n) ...
-V_Y, V_F, V_YNEW, V_FNEW, V_W1, V_W2, V_W3, V_SCALE, V_FREAL, V_JFAC, V_SOLY = range(11)
-N_VEC = 11
+V_Y, V_F, V_YNEW, V_FNEW, V_W1, V_W2, V_W3, V_SCALE, V_FREAL, V_JFAC, V_SOLY, V_FDSCALE = range(12)
+N_VEC = 12
 # ... and of ``stage`` (N_STAGE, 3, n): Newton guess Z0, stage increments Z, transformed W, stage
 # derivatives F and the Newton increment dW.
 S_Z0, S_Z, S_W, S_F, S_DW = range(5)
 N_STAGE = 5
 # Solver flags kept in a boolean array (mutated in place): Jacobian evaluated at the current step start,
-# LU factors valid for the current step size.
-F_CURRENT_JAC, F_LU_VALID = range(2)
-N_FLAGS = 2
+# LU factors valid for the current step size; and one fixed option: finite differences with fixed
+# increments (``fd_scale`` given).
+F_CURRENT_JAC, F_LU_VALID, F_FD_FIXED = range(3)
+N_FLAGS = 3
 
 
 @_jit
@@ -593,9 +671,8 @@ def _newton_with_jac_update(
     stage,
     fc,
     jac_mat,
-    lu_r,
-    lu_c,
-    piv,
+    it_r,
+    it_c,
     counters,
 ):
     """Newton solve of one step; on failure with an outdated Jacobian, re-evaluate it and retry once.
@@ -611,7 +688,7 @@ def _newton_with_jac_update(
     rate = np.nan
     while not converged:
         if not flags[F_LU_VALID]:
-            _factorize(jac_mat, h, lu_r, piv[0], lu_c, piv[1])
+            _factorize(jac_mat, h, it_r, it_c)
             counters[K_NLU] += 2
             flags[F_LU_VALID] = True
         converged, n_iter, rate = _solve_collocation(
@@ -622,10 +699,8 @@ def _newton_with_jac_update(
             stage[S_Z0],
             scale,
             newton_tol,
-            lu_r,
-            piv[0],
-            lu_c,
-            piv[1],
+            it_r,
+            it_c,
             params,
             stage[S_Z],
             stage[S_W],
@@ -648,11 +723,9 @@ def _newton_with_jac_update(
                 vec[V_F],
                 params,
                 atol,
-                vec[V_JFAC],
+                flags,
+                vec,
                 jac_mat,
-                vec[V_W1],
-                vec[V_W2],
-                vec[V_W3],
                 counters,
             )
             flags[F_CURRENT_JAC] = True
@@ -686,9 +759,8 @@ def _attempt_step(
     fc,
     q,
     jac_mat,
-    lu_r,
-    lu_c,
-    piv,
+    it_r,
+    it_c,
     counters,
 ):
     """Try steps from ``t`` until one passes the error test (the first part of scipy's ``_step_impl``).
@@ -743,9 +815,8 @@ def _attempt_step(
             stage,
             fc,
             jac_mat,
-            lu_r,
-            lu_c,
-            piv,
+            it_r,
+            it_c,
             counters,
         )
         if not converged:
@@ -757,11 +828,9 @@ def _attempt_step(
             y_new[j] = y[j] + z[2, j]
         ze, err, scale = vec[V_W1], vec[V_W2], vec[V_SCALE]
         _error_weights(z, h, ze)
-        error_norm = _error_norm(lu_r, piv[0], vec[V_F], ze, y, y_new, rtol, atol, err, scale)
+        error_norm = _error_norm(it_r, vec[V_F], ze, y, y_new, rtol, atol, err, scale)
         if rejected and error_norm > 1:
-            error_norm = _stiff_error_norm(
-                fun, t, y, ze, lu_r, piv[0], params, err, scale, vec[V_W3], counters
-            )
+            error_norm = _stiff_error_norm(fun, t, y, ze, it_r, params, err, scale, vec[V_W3], counters)
         safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
         if np.isnan(error_norm):
             status = STATUS_NOT_FINITE
@@ -797,13 +866,16 @@ def _finish_step(
     stage,
     q,
     jac_mat,
+    min_jac_age,
     counters,
 ):
     """After acceptance: next step factor, Jacobian update, dense-output coefficients, state update.
 
-    Returns (status, factor).
+    Slow convergence (``n_iter > 2 and rate > 1e-3``) asks for a new Jacobian only once it is more than
+    ``min_jac_age`` accepted steps old (scipy: 0).  Returns (status, factor).
     """
-    recompute_jac = n_iter > 2 and rate > 1e-3
+    counters[K_JAC_AGE] += 1
+    recompute_jac = n_iter > 2 and rate > 1e-3 and counters[K_JAC_AGE] > min_jac_age
     factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old)
     factor = min(MAX_FACTOR, safety * factor)
     if not recompute_jac and factor < 1.2:
@@ -827,11 +899,9 @@ def _finish_step(
             f_new,
             params,
             atol,
-            vec[V_JFAC],
+            flags,
+            vec,
             jac_mat,
-            vec[V_W1],
-            vec[V_W2],
-            vec[V_W3],
             counters,
         )
     _dense_coefficients(stage[S_Z], q)
@@ -857,28 +927,41 @@ def _radau_core(
     first_step,
     max_step,
     max_steps,
+    fd_scale,
+    min_jac_age,
+    m1,
     y_out,
     counters,
 ):
     """Integrate from ``t0`` to ``t_bound`` (``!= t0``); fill ``y_out`` at ``t_eval`` and ``counters``.
 
+    ``fd_scale``: empty for scipy's adaptive finite differences, else shape (n,) (fixed increments);
+    ``m1``: number of leading components with ``y[:m1]' = y[m1:2 m1]`` (0: none).
     Returns the last time reached.
     """
     n = y0.shape[0]
+    nr = n - m1
     direction = 1.0 if t_bound > t0 else -1.0
     vec = np.empty((N_VEC, n))
     stage = np.empty((N_STAGE, 3, n))
     fc = np.empty(n, dtype=np.complex128)
     jac_mat = np.empty((n, n))
-    lu_r = np.empty((n, n))
-    lu_c = np.empty((n, n), dtype=np.complex128)
-    piv = np.empty((2, n), dtype=np.int64)
+    it_r = (np.empty((nr, nr)), np.empty(nr, dtype=np.int64), np.empty((nr, m1)), np.empty(1))
+    it_c = (
+        np.empty((nr, nr), dtype=np.complex128),
+        np.empty(nr, dtype=np.int64),
+        np.empty((nr, m1), dtype=np.complex128),
+        np.empty(1, dtype=np.complex128),
+    )
     q = np.zeros((n, 3))
     y = vec[V_Y]
     f = vec[V_F]
     _copy(y0, y)
+    flags = np.zeros(N_FLAGS, dtype=np.bool_)
+    flags[F_FD_FIXED] = fd_scale.shape[0] == n
     for j in range(n):
         vec[V_JFAC, j] = np.sqrt(EPS)
+        vec[V_FDSCALE, j] = fd_scale[j] if flags[F_FD_FIXED] else 0.0
     t = t0
     fun(t, y, params, f)
     counters[K_NFEV] += 1
@@ -902,14 +985,11 @@ def _radau_core(
         f,
         params,
         atol,
-        vec[V_JFAC],
+        flags,
+        vec,
         jac_mat,
-        vec[V_W1],
-        vec[V_W2],
-        vec[V_W3],
         counters,
     )
-    flags = np.zeros(N_FLAGS, dtype=np.bool_)
     flags[F_CURRENT_JAC] = True
     h_abs_old = 0.0
     error_norm_old = 0.0
@@ -947,9 +1027,8 @@ def _radau_core(
             fc,
             q,
             jac_mat,
-            lu_r,
-            lu_c,
-            piv,
+            it_r,
+            it_c,
             counters,
         )
         if status != STATUS_RUNNING:
@@ -974,6 +1053,7 @@ def _radau_core(
             stage,
             q,
             jac_mat,
+            min_jac_age,
             counters,
         )
         if status != STATUS_RUNNING:
@@ -1031,6 +1111,28 @@ def _as_t_eval(t_eval: np.ndarray, t0: float, t_bound: float) -> np.ndarray:
     return t_eval
 
 
+def _as_fd_scale(fd_scale: float | np.ndarray | None, n: int) -> np.ndarray:
+    """``fd_scale`` as the core wants it: empty (scipy's adaptive increments) or positive, shape (n,)."""
+    if fd_scale is None:
+        return np.zeros(0)
+    arr = np.ascontiguousarray(np.broadcast_to(np.asarray(fd_scale, dtype=float), (n,)), dtype=float)
+    if not np.all(np.isfinite(arr) & (arr > 0)):
+        raise ValueError("`fd_scale` must be positive and finite.")
+    return arr.copy()
+
+
+def _check_second_order(fun: Dispatcher, t0: float, y0: np.ndarray, params: np.ndarray, m: int) -> None:
+    """Reject ``second_order = m`` unless ``0 <= 2 m <= n`` and ``fun`` gives ``y[:m]' = y[m:2m]`` at t0."""
+    if not (isinstance(m, int | np.integer) and 0 <= 2 * m <= y0.shape[0]):
+        raise ValueError("`second_order` must be an integer with 0 <= 2 * second_order <= len(y0).")
+    if m == 0:
+        return
+    f0 = np.empty_like(y0)
+    fun(t0, y0, params, f0)
+    if not np.array_equal(f0[:m], y0[m : 2 * m]):
+        raise ValueError(f"`second_order = {m}`: fun(t0, y0)[:{m}] is not y0[{m}:{2 * m}].")
+
+
 def _ensure_core_compiled() -> None:
     """Compile (or load from cache) the single core specialisation and forbid any other."""
     if not isinstance(_radau_core, Dispatcher):  # NUMBA_DISABLE_JIT=1: plain Python (debugging)
@@ -1053,12 +1155,26 @@ def solve_radau(
     first_step: float | None = None,
     max_step: float = np.inf,
     max_steps: int = 50_000_000,
+    fd_scale: float | np.ndarray | None = None,
+    min_jac_age: int = 0,
+    second_order: int = 0,
 ) -> RadauResult:
     """Integrate ``y' = fun(t, y)`` over ``t_span`` with the Radau IIA method; sample at ``t_eval``.
 
     ``fun(t, y, params, out)`` and ``jac(t, y, params, out2d)`` are numba ``@njit`` functions (see the
     module docstring); ``jac=None`` uses scipy's finite-difference Jacobian.  ``atol`` is a scalar or an
     array of shape (n,).  ``max_steps`` bounds the number of accepted steps (status -2 when reached).
+
+    Options beyond scipy (the defaults reproduce scipy's algorithm):
+
+    * ``fd_scale`` (scalar or (n,), > 0): finite-difference Jacobian with the fixed increments
+      ``sqrt(eps) max(|y_j|, fd_scale_j)`` instead of scipy's adaptive ones; ``atol / rtol`` is a
+      natural choice (the magnitude below which the error test treats a component as zero);
+    * ``min_jac_age``: slow Newton convergence re-evaluates the Jacobian only once it is more than this
+      many accepted steps old (a Newton failure still re-evaluates it at once);
+    * ``second_order = m``: the first ``m`` equations are ``y[:m]' = y[m:2m]`` exactly (a second-order
+      system in first-order form); the Newton systems are then reduced from n to n - m unknowns.
+      Checked at ``t0``.
     """
     _check_callback(fun, "fun")
     if jac is not None:
@@ -1075,6 +1191,10 @@ def solve_radau(
     if first_step is not None and not 0 < first_step <= abs(t_bound - t0):
         raise ValueError("`first_step` must be positive and not exceed the interval.")
     par = np.zeros(0) if params is None else np.ascontiguousarray(params, dtype=float).ravel()
+    fd_arr = _as_fd_scale(fd_scale, n)
+    if not (isinstance(min_jac_age, int | np.integer) and min_jac_age >= 0):
+        raise ValueError("`min_jac_age` must be a non-negative integer.")
+    _check_second_order(fun, t0, y0_arr, par, second_order)
     if t0 == t_bound:  # nothing to integrate: every t_eval point equals t0
         return RadauResult(
             t=t_ev.copy(),
@@ -1107,6 +1227,9 @@ def solve_radau(
         0.0 if first_step is None else float(first_step),
         float(max_step),
         int(max_steps),
+        fd_arr,
+        int(min_jac_age),
+        int(second_order),
         y_out,
         counters,
     )
