@@ -74,6 +74,22 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--peaks", type=int, default=8, help="number of spectrum peaks (8)")
     m.add_argument("--json", action="store_true", help="print as JSON")
 
+    w = sub.add_parser("sweep", help="the paper's frequency sweep on Dask: norms table, Figs. 8-16, report")
+    w.add_argument("--systems", default="RS,HS1,HS2,HS3", help="systems to run (RS is always the reference)")
+    w.add_argument("--omega", help="START:STOP:STEP or W1,W2,... (default 0.1:10:0.05, the paper's grid)")
+    w.add_argument("--duration", type=_positive("--duration"), help="end time of every run (1000)")
+    w.add_argument(
+        "--amplitude", type=_non_negative("--amplitude"), default=0.1, help="ground amplitude A (0.1)"
+    )
+    w.add_argument("--out", type=Path, default=Path("sweep"), help="output directory (sweep/)")
+    w.add_argument("--scheduler", help="tcp://HOST:PORT of an existing Dask scheduler (default: local)")
+    w.add_argument("--workers", type=int, help="worker processes of the local cluster (default: cores)")
+    w.add_argument(
+        "--perturbation", type=_positive("--perturbation"), default=1e-9, help="chaos test change of phi(0)"
+    )
+    w.add_argument("--quick", action="store_true", help="coarse grid and short runs (tests, CI)")
+    _solver_args(w)
+
     d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
     d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
     return ap
@@ -90,6 +106,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from hybridlab.commands import modes_command
 
             return modes_command(args)
+        if args.command == "sweep":
+            from hybridlab.sweep_command import sweep_command
+
+            return sweep_command(args)
         from hybridlab.mechanics.derive import main as derive_main
 
         return derive_main(["--out", str(args.out)] if args.out else [])

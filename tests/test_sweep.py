@@ -1,0 +1,200 @@
+"""`hybridlab sweep` end to end: a real local Dask cluster on 127.0.0.1, interruption and resume, a failing
+run, bad grids, and the chaos measure on cases whose behaviour was checked by hand (Omega = 0.5 is
+regular: a 1e-9 change of phi(0) stays ~1e-9; at Omega = 5.0 the payload swings out towards the pole and
+the change reaches ~0.2 by t = 100)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import psutil
+import pytest
+
+from hybridlab.analysis.chaos import classify, sensitivity, separation_measures
+from hybridlab.analysis.monolithic import SolverOptions, simulate
+from hybridlab.analysis.sweep import (
+    RunSettings,
+    RunStore,
+    SweepConfig,
+    Tasks,
+    collect_rows,
+    hybrid_task,
+    parse_omega_spec,
+    read_table,
+    run_sweep,
+    write_table,
+)
+from hybridlab.errors import ConfigError, RunError
+from hybridlab.mechanics.parameters import CraneParameters
+
+CLI = [sys.executable, "-m", "hybridlab.cli"]
+QUICK = ["sweep", "--quick", "--omega", "0.5,2,3.5,5", "--duration", "20", "--workers", "2"]
+
+
+def _descendants(pid: int) -> list[psutil.Process]:
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _assert_gone(procs: list[psutil.Process]) -> None:
+    _, alive = psutil.wait_procs(procs, timeout=10)
+    assert not alive, f"left-over processes: {[p.pid for p in alive]}"
+
+
+def _run_files(out: Path) -> dict[str, int]:
+    return {str(p.relative_to(out)): p.stat().st_mtime_ns for p in (out / "runs").rglob("*.json")}
+
+
+def test_quick_sweep_interrupted_then_resumed(tmp_path: Path) -> None:
+    out = tmp_path / "sweep"
+    env = os.environ | {"PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen([*CLI, *QUICK, "--out", str(out)], env=env, text=True, stderr=subprocess.PIPE)
+    children: list[psutil.Process] = []
+    deadline = time.monotonic() + 60
+    while not list((out / "runs").rglob("*.json")):  # interrupt as soon as the first run is stored
+        assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+        assert time.monotonic() < deadline, "no run stored within 60 s"
+        children = _descendants(proc.pid) or children
+        time.sleep(0.05)
+    children += _descendants(proc.pid)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "hybridlab: interrupted" in err
+    _assert_gone(children)
+    before = _run_files(out)
+    assert 0 < len(before) < 4 * 4 + 4  # some, not all, of the 16 runs and 4 spectra
+
+    r = subprocess.Popen([*CLI, *QUICK, "--out", str(out)], text=True, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE)  # fmt: skip
+    time.sleep(1.0)
+    children = _descendants(r.pid)
+    stdout, err = r.communicate(timeout=120)
+    assert r.returncode == 0, err
+    _assert_gone(children)
+    assert f"{len(before)} already stored" in stdout
+    after = _run_files(out)
+    assert all(after[k] == v for k, v in before.items()), "a stored run was recomputed"
+    assert len(after) == 4 * 4 + 4
+    assert "left (" in err  # the progress line with its estimate of the time left
+
+    rows = read_table(out / "norms.csv")
+    assert len(rows) == 4 * 3 and all(r["status"] == "ok" for r in rows)
+    assert {r["interface"] for r in rows if r["system"] == "HS2"} == {"boom"}
+    assert all(r["rs_regime"] in ("regular", "sensitive", "chaotic") for r in rows)
+    assert all(0 < r["E_s^WS"] < 10 and r["E^HS_y"] > 0 for r in rows)
+    for n in range(8, 17):
+        for ext in ("png", "svg"):
+            assert len(list((out / "figures").glob(f"fig{n:02d}_*.{ext}"))) == 1
+    report = (out / "report.md").read_text()
+    assert "HS1 never go above 0.4" in report and "**reproduced**" in report
+    assert "chaotic" in report and "paper-notes N3" in report
+
+
+def _failing_hybrid(settings: RunSettings, system: str, omega: float, ref: Any) -> dict[str, Any]:
+    if system == "HS2" and omega == 2.0:
+        raise RunError("HS2 solver stopped at t <= 5: injected failure")
+    return hybrid_task(settings, system, omega, ref)
+
+
+def test_a_failed_run_is_reported_and_does_not_stop_the_others(tmp_path: Path) -> None:
+    from distributed import Client, LocalCluster
+
+    settings = RunSettings(duration=5.0, spectrum_duration=5.0)
+    config = SweepConfig(tmp_path, (1.0, 2.0), ("RS", "HS1", "HS2"), settings)
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        outcome = run_sweep(config, client, tasks=Tasks(hybrid=_failing_hybrid))
+        assert [(f["system"], f["Omega"]) for f in outcome.failures] == [("HS2", 2.0)]
+        fail = outcome.failures[0]
+        assert fail["error"] == "RunError: HS2 solver stopped at t <= 5: injected failure"
+        assert fail["duration"] == 5.0 and fail["A"] == 0.1
+        store = RunStore(tmp_path)
+        assert store.load_failure("HS2", 2.0) is not None
+        assert all(store.done(s, w) for s in ("RS", "HS1") for w in (1.0, 2.0)) and store.done("HS2", 1.0)
+        rows = {(r["system"], r["Omega"]): r for r in collect_rows(config)}
+        assert rows["HS2", 2.0]["status"] == "failed" and "injected" in rows["HS2", 2.0]["error"]
+        assert rows["HS1", 2.0]["status"] == "ok"
+        write_table(list(rows.values()), tmp_path / "norms.csv")
+        assert read_table(tmp_path / "norms.csv")[3]["error"] == fail["error"]
+
+        again = run_sweep(config, client)  # the resume retries the failed run only
+        assert again.computed == 1 and not again.failures and again.stored_before == again.total - 1
+        assert store.done("HS2", 2.0) and store.load_failure("HS2", 2.0) is None
+
+
+@pytest.mark.parametrize(
+    ("spec", "message"),
+    [
+        ("1:0:0.1", "--omega '1:0:0.1': STOP = 0 must be >= START = 1"),
+        ("0.1:10", "--omega '0.1:10': '0.1:10' is not START:STOP:STEP (three numbers)"),
+        ("0.1:10:0", "--omega '0.1:10:0': STEP = 0 must be > 0"),
+        ("abc", "--omega 'abc': 'abc' is not a number"),
+        ("1.5,-2", "--omega '1.5,-2': Omega = -2 must be >= 0"),
+        ("inf", "--omega 'inf': 'inf' is not a finite number"),
+    ],
+)
+def test_bad_omega_is_a_one_line_error(tmp_path: Path, spec: str, message: str) -> None:
+    r = subprocess.run([*CLI, "sweep", "--omega", spec], capture_output=True, text=True, timeout=60,
+                       cwd=tmp_path, check=False)  # fmt: skip
+    assert r.returncode == 2
+    assert r.stderr == f"hybridlab: error: {message}\n"
+    assert not (tmp_path / "sweep").exists()
+
+
+def test_every_bad_setting_is_listed_at_once(tmp_path: Path) -> None:
+    r = subprocess.run([*CLI, "sweep", "--omega", "x", "--systems", "RS,HS9", "--scheduler", "localhost"],
+                       capture_output=True, text=True, timeout=60, cwd=tmp_path, check=False)  # fmt: skip
+    assert r.returncode == 2 and len(r.stderr.splitlines()) == 1
+    for part in ("'x' is not a number", "unknown system 'HS9'", "expected tcp://HOST:PORT"):
+        assert part in r.stderr
+
+
+def test_the_paper_grid_has_199_values() -> None:
+    grid = parse_omega_spec("0.1:10:0.05")
+    assert len(grid) == 199 and grid[0] == 0.1 and grid[-1] == 10.0 and 1.75 in grid and 5.4 in grid
+    assert parse_omega_spec("2,1:1.5:0.25,2") == (1.0, 1.25, 1.5, 2.0)
+
+
+def test_a_resume_with_other_settings_is_refused(tmp_path: Path) -> None:
+    RunStore(tmp_path).check_manifest(RunSettings(duration=30.0))
+    with pytest.raises(ConfigError, match=r"duration = 30.0 there, 1000.0 asked"):
+        RunStore(tmp_path).check_manifest(RunSettings(duration=1000.0))
+
+
+def test_separation_measures_of_an_exponential_growth() -> None:
+    t = np.linspace(0.0, 40.0, 4001)
+    a = np.column_stack([np.ones_like(t), np.zeros_like(t)])
+    b = a + np.column_stack([np.zeros_like(t), 1e-9 * np.exp(0.5 * t)])
+    s = separation_measures(t, a, b, 1e-9)
+    # d reaches 1 % of |a| = 0.01 at t_b = ln(1e7) / 0.5 = 32.2, so lambda_T = 0.5
+    assert s.saturation_time == pytest.approx(math.log(1e7) / 0.5, abs=0.02)
+    assert s.lyapunov == pytest.approx(0.5, rel=1e-3)
+    assert s.regime == "chaotic" and classify(5.0) == "regular" and classify(1e4) == "sensitive"
+
+
+@pytest.mark.parametrize(("omega", "regime"), [(0.5, "regular"), (5.0, "chaotic")])
+def test_chaos_measure_separates_regular_from_amplifying(omega: float, regime: str) -> None:
+    opts = SolverOptions(dt_out=0.01)
+    params = CraneParameters().with_excitation(A=0.1, Omega=omega)
+    rs = simulate("RS", params, duration=100.0, options=opts)
+    s = sensitivity(rs, opts, perturbation=1e-9)
+    assert s.regime == regime
+    if regime == "regular":
+        assert s.growth < 100 and s.floor_E_s < 1e-8 and abs(s.lyapunov) < 0.03
+    else:
+        assert s.growth > 1e7 and s.floor_E_s > 1e-3 and s.lyapunov > 0.1
+    json.dumps(s.as_dict())  # stored as JSON per run
