@@ -189,6 +189,7 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     )
     L.append("import math\n\nimport numpy as np\nfrom numba import njit\n")
     L.append("from hybridlab.mechanics.actuator import pi_smd_acceleration")
+    L.append("from hybridlab.mechanics.linalg import solve_in_place")
     L += [f"from hybridlab.mechanics.generated import body_{m}" for m in mods]
     L.append("")
     L.append(f"BODIES = {tuple(body_name(g) for g in groups)!r}")
@@ -285,10 +286,10 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     L.append(f"    K = np.zeros(({n_kkt}, {n_kkt}))\n    r = np.zeros({n_kkt})")
     L += body_code + iface_code
     L.append(
-        f"    sol = np.linalg.solve(K, r)\n    dy[0:{nq}] = y[{nq}:{2 * nq}]\n"
-        f"    dy[{nq}:{2 * nq}] = sol[0:{nq}]"
+        f"    solve_in_place(K, r)\n    dy[0:{nq}] = y[{nq}:{2 * nq}]\n"
+        f"    dy[{nq}:{2 * nq}] = r[0:{nq}]"
     )
-    L.append(f"    lam[:] = sol[{nq}:{n_kkt}]\n\n")
+    L.append(f"    lam[:] = r[{nq}:{n_kkt}]\n\n")
     L.append("@njit(cache=True)\ndef rhs(t, y, p, out):")
     L.append(
         '    """y\' = f(t, y) with the PI-controlled actuators (solver signature: fun(t, y, p, out))."""'

@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from hybridlab.mechanics.actuator import pi_smd_acceleration
+from hybridlab.mechanics.linalg import solve_in_place
 from hybridlab.mechanics.generated import body_boom
 from hybridlab.mechanics.generated import body_support_cabin
 
@@ -86,10 +87,10 @@ def evaluate(t, y, p, ideal, dy, lam):
             dy[30 + i] = w
             dy[33 + i] = acc
             dy[36 + i] = pos_c0[i] - u_p
-    sol = np.linalg.solve(K, r)
+    solve_in_place(K, r)
     dy[0:15] = y[15:30]
-    dy[15:30] = sol[0:15]
-    lam[:] = sol[15:18]
+    dy[15:30] = r[0:15]
+    lam[:] = r[15:18]
 
 
 @njit(cache=True)

@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from hybridlab.mechanics.actuator import pi_smd_acceleration
+from hybridlab.mechanics.linalg import solve_in_place
 from hybridlab.mechanics.generated import body_boom
 from hybridlab.mechanics.generated import body_cabin
 from hybridlab.mechanics.generated import body_support
@@ -121,10 +122,10 @@ def evaluate(t, y, p, ideal, dy, lam):
             dy[45 + i] = w
             dy[48 + i] = acc
             dy[51 + i] = pos_c1[i] - u_p
-    sol = np.linalg.solve(K, r)
+    solve_in_place(K, r)
     dy[0:18] = y[18:36]
-    dy[18:36] = sol[0:18]
-    lam[:] = sol[18:24]
+    dy[18:36] = r[0:18]
+    lam[:] = r[18:24]
 
 
 @njit(cache=True)

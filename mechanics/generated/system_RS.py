@@ -12,6 +12,7 @@ import numpy as np
 from numba import njit
 
 from hybridlab.mechanics.actuator import pi_smd_acceleration
+from hybridlab.mechanics.linalg import solve_in_place
 from hybridlab.mechanics.generated import body_support_cabin_boom
 
 BODIES = ('support_cabin_boom',)
@@ -51,10 +52,10 @@ def evaluate(t, y, p, ideal, dy, lam):
     qd0 = y[12:24]
     body_support_cabin_boom.mass(q0, p, K[0:12, 0:12])
     body_support_cabin_boom.forces(q0, qd0, g, p, r[0:12])
-    sol = np.linalg.solve(K, r)
+    solve_in_place(K, r)
     dy[0:12] = y[12:24]
-    dy[12:24] = sol[0:12]
-    lam[:] = sol[12:12]
+    dy[12:24] = r[0:12]
+    lam[:] = r[12:12]
 
 
 @njit(cache=True)
