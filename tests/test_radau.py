@@ -323,3 +323,29 @@ def test_argument_checks() -> None:
         solve_radau(square_fun, (0.0, 1.0), y0, np.array([0.5, 0.2]))
     with pytest.raises(ValueError):
         solve_radau(square_fun, (0.0, 1.0), y0, np.array([1.0]), atol=-1.0)
+
+
+def test_scaled_increments_and_second_order_keep_the_answer_and_cut_the_cost() -> None:
+    """The options the crane uses (fd_scale, min_jac_age, second_order) on the stiff pair: the same exact
+    answer, far fewer Jacobians and LU factorisations than scipy's adaptive increments."""
+    a = pair_matrix()
+    y0 = np.array([1e-3, 1.0, 0.0, 0.0])  # y = [x, x'], so y[:2]' = y[2:]: second order, m = 2
+    t_eval = np.concatenate([1e-4 * np.arange(500), 0.05 + 0.1 * np.arange(500)])
+    y_exact = pair_exact(y0, 1e-4, 500, 0.1, 500)
+    plain = solve_radau(linear_fun, (0.0, 50.0), y0, t_eval, rtol=1e-8, atol=1e-10, params=a.ravel())
+    tuned = solve_radau(
+        linear_fun,
+        (0.0, 50.0),
+        y0,
+        t_eval,
+        rtol=1e-8,
+        atol=1e-10,
+        params=a.ravel(),
+        fd_scale=1e-2,
+        min_jac_age=10,
+        second_order=2,
+    )
+    assert tuned.status == 0, tuned.message
+    assert rel_err(tuned.y, y_exact) < 1e-7
+    assert tuned.njev * 10 < plain.njev
+    assert tuned.nlu * 3 < plain.nlu
