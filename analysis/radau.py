@@ -1083,7 +1083,7 @@ def _no_jac(t, y, params, out):
 # Python front end
 # =====================================================================================================
 def _check_callback(func: object, name: str) -> None:
-    if numba.config.DISABLE_JIT:  # debugging in plain Python: any callable of the same signature
+    if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]  # debugging in plain Python: any callable of the same signature
         if not callable(func):
             raise TypeError(f"`{name}` must be callable")
         return
