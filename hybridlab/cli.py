@@ -12,30 +12,28 @@ from pathlib import Path
 from hybridlab.errors import ConfigError, HybridlabError
 
 
-def _positive(name: str) -> Callable[[str], float]:
+def _number(name: str, *, allow_zero: bool) -> Callable[[str], float]:
+    """argparse type: a finite number > 0 (or >= 0), with an error naming the flag and the value."""
+    expected = "a finite number >= 0" if allow_zero else "a positive finite number"
+
     def parse(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not math.isfinite(v) or v <= 0:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be a positive finite number")
+        if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be {expected}")
         return v
 
     return parse
+
+
+def _positive(name: str) -> Callable[[str], float]:
+    return _number(name, allow_zero=False)
 
 
 def _non_negative(name: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not math.isfinite(v) or v < 0:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be a finite number >= 0")
-        return v
-
-    return parse
+    return _number(name, allow_zero=True)
 
 
 class _Parser(argparse.ArgumentParser):
