@@ -42,22 +42,37 @@ def _jacobian(sys_: System, y: np.ndarray, p: np.ndarray, ideal: bool) -> np.nda
     return J
 
 
+def _zero_accelerations(
+    sys_: System, p: np.ndarray, y: np.ndarray, idx: list[int], *, tol: float, iterations: int, what: str
+) -> np.ndarray:
+    """Newton on the coordinates `idx` of `y` until their accelerations vanish (rates kept)."""
+    nq = sys_.nq
+    rows = [nq + i for i in idx]
+    f = np.empty_like(y)
+    for _ in range(iterations):
+        sys_.module.rhs_ideal(0.0, y, p, f)
+        acc = f[rows]
+        if np.max(np.abs(acc)) < tol:
+            return y
+        J = _jacobian(sys_, y, p, True)[np.ix_(rows, idx)]
+        y[idx] -= np.linalg.lstsq(J, acc, rcond=None)[0]
+    raise RunError(f"{sys_.name}: {what} not found (residual {np.max(np.abs(acc)):.3g})")
+
+
 def static_equilibrium(sys_: System, params: CraneParameters) -> np.ndarray:
     """State at rest under gravity with no ground motion, by Newton on the accelerations."""
-    p = sys_.parameter_vector(params, A=0.0)
     y = sys_.initial_state(params, A=0.0)
-    nq = sys_.nq
     for name in ("phi", "theta"):  # hanging straight down: e_R = -E3
         y[sys_.coordinates.index(name)] = np.pi / 2
-    f = np.empty_like(y)
-    for _ in range(50):
-        sys_.module.rhs_ideal(0.0, y, p, f)
-        acc = f[nq : 2 * nq]
-        if np.max(np.abs(acc)) < 1e-11:
-            return y
-        J = _jacobian(sys_, y, p, True)[nq : 2 * nq, :nq]
-        y[:nq] -= np.linalg.lstsq(J, acc, rcond=None)[0]
-    raise RunError(f"{sys_.name}: static equilibrium not found (residual {np.max(np.abs(acc)):.3g})")
+    return _zero_accelerations(
+        sys_,
+        sys_.parameter_vector(params, A=0.0),
+        y,
+        list(range(sys_.nq)),
+        tol=1e-11,
+        iterations=50,
+        what="static equilibrium",
+    )
 
 
 def relax_stiff(
@@ -68,20 +83,15 @@ def relax_stiff(
     The other coordinates and all rates are kept; the stiff ones are set so that their accelerations
     vanish, so a start at rest does not ring the cable (8,900 rad/s) and boom (590 rad/s) modes.
     """
-    p = sys_.parameter_vector(params)
-    y = y.copy()
     idx = [sys_.coordinates.index(n) for n in names]
-    nq = sys_.nq
-    f = np.empty_like(y)
-    for _ in range(20):
-        sys_.module.rhs_ideal(0.0, y, p, f)
-        acc = f[[nq + i for i in idx]]
-        if np.max(np.abs(acc)) < 1e-12:
-            return y
-        J = _jacobian(sys_, y, p, True)[np.ix_([nq + i for i in idx], idx)]
-        y[idx] -= np.linalg.solve(J, acc)
-    raise RunError(
-        f"{sys_.name}: quasi-static stiff coordinates not found (residual {np.max(np.abs(acc)):.3g})"
+    return _zero_accelerations(
+        sys_,
+        sys_.parameter_vector(params),
+        y.copy(),
+        idx,
+        tol=1e-12,
+        iterations=20,
+        what="quasi-static stiff coordinates",
     )
 
 
