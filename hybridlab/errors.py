@@ -21,3 +21,15 @@ class ConfigError(HybridlabError, ValueError):
 
 class RunError(HybridlabError, RuntimeError):
     """A valid configuration failed while running (solver failure, non-finite state, ...)."""
+
+
+class CodecError(RunError):
+    """Bytes received on the wire that are not a valid message of the expected kind."""
+
+
+class AbortError(RunError):
+    """A distributed run was aborted: a node died, stalled, or reported a fault. Names the node and step."""
+
+    def __init__(self, node: str, step: int, reason: str) -> None:
+        self.node, self.step, self.reason = node, step, reason
+        super().__init__(f"run aborted at step {step}: {node}: {reason}")
