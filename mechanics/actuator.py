@@ -54,3 +54,52 @@ def initial_state(act: Actuator, u_c: np.ndarray, v_c: np.ndarray) -> np.ndarray
     """Actuator state (u_p[3], w[3], z[3]) at rest on the command: no start-up transient."""
     u_c = np.asarray(u_c, dtype=float)
     return np.concatenate([u_c, np.asarray(v_c, dtype=float), u_c / act.k_i])
+
+
+@njit(cache=True)
+def _derivatives(coef, s, u_p, w, z, a, du, dw, dz):  # type: ignore[no-untyped-def]
+    m_a, c_a, k_a, k_p, k_i = a[0], a[1], a[2], a[3], a[4]
+    for i in range(u_p.shape[0]):
+        u_c = 0.0
+        v_c = 0.0
+        for j in range(coef.shape[1] - 1, -1, -1):
+            v_c = v_c * s + u_c
+            u_c = u_c * s + coef[i, j]
+        du[i] = w[i]
+        dw[i] = pi_smd_acceleration(u_c, v_c, u_p[i], w[i], z[i], m_a, c_a, k_a, k_p, k_i)
+        dz[i] = u_c - u_p[i]
+
+
+@njit(cache=True)
+def advance(dt, m, x, coef, a, acc):  # type: ignore[no-untyped-def]
+    """Every channel's PI loop and actuator over one step: classical RK4 in m equal sub-steps.
+
+    x: (3, n) = (u_p, w, z) per channel, updated in place; coef: (n, 6) command polynomial in the time
+    s since the step's start (its derivative is the command rate); a = (m_a, c_a, k_a, k_p, k_i);
+    acc: (n,) written with the achieved acceleration u_p'' at the end of the step.
+    """
+    n = x.shape[1]
+    h = dt / m
+    k = np.empty((4, 3, n))
+    xt = np.empty((3, n))
+    for step in range(m):
+        s = step * h
+        _derivatives(coef, s, x[0], x[1], x[2], a, k[0, 0], k[0, 1], k[0, 2])
+        for r in range(3):
+            for i in range(n):
+                xt[r, i] = x[r, i] + 0.5 * h * k[0, r, i]
+        _derivatives(coef, s + 0.5 * h, xt[0], xt[1], xt[2], a, k[1, 0], k[1, 1], k[1, 2])
+        for r in range(3):
+            for i in range(n):
+                xt[r, i] = x[r, i] + 0.5 * h * k[1, r, i]
+        _derivatives(coef, s + 0.5 * h, xt[0], xt[1], xt[2], a, k[2, 0], k[2, 1], k[2, 2])
+        for r in range(3):
+            for i in range(n):
+                xt[r, i] = x[r, i] + h * k[2, r, i]
+        _derivatives(coef, s + h, xt[0], xt[1], xt[2], a, k[3, 0], k[3, 1], k[3, 2])
+        for r in range(3):
+            for i in range(n):
+                x[r, i] += h / 6.0 * (k[0, r, i] + 2.0 * k[1, r, i] + 2.0 * k[2, r, i] + k[3, r, i])
+    _derivatives(coef, dt, x[0], x[1], x[2], a, k[0, 0], k[0, 1], k[0, 2])
+    for i in range(n):
+        acc[i] = k[0, 1, i]

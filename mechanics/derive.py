@@ -323,6 +323,174 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     return "\n".join(L)
 
 
+def node_roles(split: Split) -> dict[str, str]:
+    """Which node runs which body: side "C" -> role "computational", side "P" -> role "physical"."""
+    return {"C": "computational", "P": "physical"}
+
+
+def node_module(split: Split, side: str, bodies: dict[tuple[str, ...], Body], params: list[str]) -> str:
+    """One lab node's substructures (every body of `split` on `side`) with its interface ports as inputs.
+
+    A port this node *follows* is driven to a prescribed motion (the actuator's achieved u_p, u_p', u_p'')
+    and yields the reaction F (the load cell); a port this node *commands* receives the measured force
+    (-F on this side) and yields the command pose and rate. Same KKT form as the monolithic system.
+    """
+    groups = [g for g in split.bodies() if split.side(g[0]) == side]
+    sizes = [len(bodies[g].kin.q) for g in groups]
+    offs = [sum(sizes[:i]) for i in range(len(groups))]
+    nq = sum(sizes)
+    owner = {m: k for k, g in enumerate(groups) for m in g}
+    follows: list[tuple[str, int]] = []
+    commands: list[tuple[str, int]] = []
+    for cut in split.cuts:
+        j = JOINTS.index(cut.joint)
+        up, down = MEMBERS[j], MEMBERS[j + 1]
+        fol, cmd = (down, up) if cut.follower == "downstream" else (up, down)
+        if fol in owner:
+            follows.append((cut.joint, owner[fol]))
+        if cmd in owner:
+            commands.append((cut.joint, owner[cmd]))
+    nf, nc = len(follows), len(commands)
+    n_kkt = nq + 3 * nf
+    n_in = 9 * nf + 3 * nc
+    coords = [f"{s}" for g in groups for s in bodies[g].kin.q]
+    sys_groups = split.bodies()
+    sys_sizes = [len(bodies[g].kin.q) for g in sys_groups]
+    sys_offs = {g: sum(sys_sizes[:i]) for i, g in enumerate(sys_groups)}
+    sys_index = [sys_offs[g] + i for g in groups for i in range(len(bodies[g].kin.q))]
+    pidx = {name: i for i, name in enumerate(params)}
+    mods = sorted({body_name(g) for g in groups})
+    role = node_roles(split)[side]
+    L: list[str] = [
+        f'{HEADER}"""Node {role!r} of system {split.name!r}: bodies {", ".join(body_name(g) for g in groups)}.\n',
+        "State y = (q, qd, model actuators of COMMANDS ports), q = COORDINATES. Inputs inp[N_INPUT]: per FOLLOWS joint the prescribed pose, rate",
+        "and acceleration (9: x, y, delta, x_d, y_d, delta_d, x_dd, y_dd, delta_dd) it is driven to, then per",
+        "COMMANDS joint the measured force (3: F_x, F_y, M_z) on the following side; this side receives -F.",
+        "Outputs: lam[3 * len(FOLLOWS)] reactions on the FOLLOWS ports (the load cell), cmd[9 * len(COMMANDS)]",
+        "the pose and rate of the COMMANDS ports and their model force. Input polynomials coef[3 * (len(FOLLOWS) + len(COMMANDS)), 6]:",
+        "row r is sum_j coef[r, j] s^j in the time s since the step's start (a pose row gives its own rate and",
+        'acceleration by differentiation).\n"""\n',
+        "import math  # noqa: F401\n\nimport numpy as np\nfrom numba import njit\n",
+        "from hybridlab.mechanics.actuator import pi_smd_acceleration",
+        "from hybridlab.mechanics.linalg import solve_in_place",
+    ]
+    L += [f"from hybridlab.mechanics.generated import body_{m}" for m in mods]
+    L += [
+        "",
+        f"SYSTEM = {split.name!r}\nROLE = {role!r}",
+        f"BODIES = {tuple(body_name(g) for g in groups)!r}",
+        f"COORDINATES = {tuple(coords)!r}",
+        f"SYSTEM_INDEX = {tuple(sys_index)!r}  # position of each coordinate in the system's COORDINATES",
+        f"PARAMETERS = {tuple(params)!r}",
+        f"FOLLOWS = {tuple(j for j, _ in follows)!r}\nCOMMANDS = {tuple(j for j, _ in commands)!r}",
+        f"NQ = {nq}\nN_STATE = {2 * nq + 9 * nc}\nN_INPUT = {n_in}\nN_COEF = {3 * (nf + nc)}\n",
+    ]
+
+    def P(name: str) -> str:
+        return f"p[{pidx[name]}]"
+
+    L.append("@njit(cache=True)\ndef ground(t, p):")
+    L.append('    """g = (u_g1, u_g2, ud_g1, ud_g2, udd_g1, udd_g2), Eq. (162)."""')
+    L.append(f"    A = {P('A')}\n    W = {P('Omega')}\n    g = np.zeros(6)\n    g[0] = {P('u_gx')}")
+    L.append(
+        "    g[1] = A * math.cos(W * t)\n    g[3] = -A * W * math.sin(W * t)\n"
+        "    g[5] = -A * W * W * math.cos(W * t)\n    return g\n\n"
+    )
+    L.append("@njit(cache=True)\ndef evaluate(t, y, p, inp, madd, dy, lam, cmd):")
+    L.append(
+        f'    """Writes dy[{2 * nq + 9 * nc}] = f(t, y; inp), lam[{3 * nf}] and cmd[{9 * nc}]. madd[{nc}, 3, 3]\n'
+        "    is the follower's interface mass at each COMMANDS port (interface model, paper-notes N13):\n"
+        "    the force there is inp's + madd u_m'', u_m'' the acceleration of a model actuator (states\n"
+        '    y[2 NQ + 9 i:], like the actuator node\'s) driven by the port; cmd[9i + 6:9i + 9] is that force."""'
+    )
+    L.append(f"    g = ground(t, p)\n    wc = {P('omega_c')}")
+    L.append(f"    K = np.zeros(({n_kkt}, {n_kkt}))\n    r = np.zeros({n_kkt})")
+    for k, g in enumerate(groups):
+        o, n = offs[k], sizes[k]
+        L.append(f"    q{k} = y[{o}:{o + n}]\n    qd{k} = y[{nq + o}:{nq + o + n}]")
+        L.append(f"    body_{body_name(g)}.mass(q{k}, p, K[{o}:{o + n}, {o}:{o + n}])")
+        L.append(f"    body_{body_name(g)}.forces(q{k}, qd{k}, g, p, r[{o}:{o + n}])")
+    for i, (joint, k) in enumerate(follows):
+        o, n = offs[k], sizes[k]
+        row, a = nq + 3 * i, 9 * i
+        L += [
+            f"    pos = np.empty(3)\n    vel = np.empty(3)\n    J = np.empty((3, {n}))\n    c = np.empty(3)",
+            f"    body_{body_name(groups[k])}.port_{joint}(q{k}, qd{k}, g, p, pos, vel, J, c)",
+            "    for i in range(3):",
+            f"        K[{o}:{o + n}, {row} + i] = -J[i, :]",
+            f"        K[{row} + i, {o}:{o + n}] = J[i, :]",
+            f"        r[{row} + i] = (inp[{a + 6} + i] - c[i] - 2.0 * wc * (vel[i] - inp[{a + 3} + i])",
+            f"                       - wc * wc * (pos[i] - inp[{a} + i]))",
+        ]
+    for i, (joint, k) in enumerate(commands):
+        o, n = offs[k], sizes[k]
+        a, x = 9 * nf + 3 * i, 2 * nq + 9 * i
+        L += [
+            "    pos = np.empty(3)\n    vel = np.empty(3)\n    am = np.empty(3)",
+            f"    J = np.empty((3, {n}))\n    c = np.empty(3)",
+            f"    body_{body_name(groups[k])}.port_{joint}(q{k}, qd{k}, g, p, pos, vel, J, c)",
+            "    for i in range(3):",
+            f"        cmd[{9 * i} + i] = pos[i]\n        cmd[{9 * i + 3} + i] = vel[i]",
+            f"        am[i] = pi_smd_acceleration(pos[i], vel[i], y[{x} + i], y[{x + 3} + i], y[{x + 6} + i], "
+            f"{P('m_a')}, {P('c_a')}, {P('k_a')}, {P('k_p')}, {P('k_i')})",
+            f"        dy[{x} + i] = y[{x + 3} + i]\n        dy[{x + 3} + i] = am[i]\n"
+            f"        dy[{x + 6} + i] = pos[i] - y[{x} + i]",
+            "    for i in range(3):",
+            f"        f = madd[{i}, i, 0] * am[0] + madd[{i}, i, 1] * am[1] + madd[{i}, i, 2] * am[2]",
+            f"        cmd[{9 * i + 6} + i] = f",
+            f"        r[{o}:{o + n}] -= J[i, :] * (inp[{a} + i] + f)",
+        ]
+    L.append(
+        f"    solve_in_place(K, r)\n    dy[0:{nq}] = y[{nq}:{2 * nq}]\n    dy[{nq}:{2 * nq}] = r[0:{nq}]"
+    )
+    L.append(f"    lam[:] = r[{nq}:{n_kkt}]\n\n")
+    # inputs from polynomials
+    L.append("@njit(cache=True)\ndef inputs_at(coef, s, inp):")
+    L.append('    """inp[N_INPUT] at time s into the step from the input polynomials coef[N_COEF, 6]."""')
+    L.append("    for r in range(N_COEF):")
+    L.append("        v = 0.0\n        d1 = 0.0\n        d2 = 0.0")
+    L.append("        for j in range(5, -1, -1):")
+    L.append("            d2 = d2 * s + 2.0 * d1\n            d1 = d1 * s + v\n            v = v * s + coef[r, j]")
+    L.append(f"        if r < {3 * nf}:")
+    L.append("            a = 9 * (r // 3) + r % 3\n            inp[a] = v\n            inp[a + 3] = d1\n"
+             "            inp[a + 6] = d2")
+    L.append("        else:")
+    L.append(f"            inp[{9 * nf} + r - {3 * nf}] = v\n\n")
+    L.append("@njit(cache=True)\ndef advance(t0, dt, m, y, p, coef, madd, lam, cmd):")
+    L.append(
+        '    """Classical RK4 in m equal sub-steps over [t0, t0 + dt], y updated in place; lam and cmd\n'
+        '    are the outputs at the end (t0 + dt) with the inputs there."""'
+    )
+    L += [
+        "    h = dt / m\n    inp = np.empty(N_INPUT)\n    k1 = np.empty(N_STATE)\n    k2 = np.empty(N_STATE)",
+        "    k3 = np.empty(N_STATE)\n    k4 = np.empty(N_STATE)\n    yt = np.empty(N_STATE)",
+        f"    lt = np.empty({3 * nf})\n    ct = np.empty({9 * nc})",
+        "    for i in range(m):",
+        "        s = i * h",
+        "        inputs_at(coef, s, inp)\n        evaluate(t0 + s, y, p, inp, madd, k1, lt, ct)",
+        "        inputs_at(coef, s + 0.5 * h, inp)",
+        "        for j in range(N_STATE):\n            yt[j] = y[j] + 0.5 * h * k1[j]",
+        "        evaluate(t0 + s + 0.5 * h, yt, p, inp, madd, k2, lt, ct)",
+        "        for j in range(N_STATE):\n            yt[j] = y[j] + 0.5 * h * k2[j]",
+        "        evaluate(t0 + s + 0.5 * h, yt, p, inp, madd, k3, lt, ct)",
+        "        inputs_at(coef, s + h, inp)",
+        "        for j in range(N_STATE):\n            yt[j] = y[j] + h * k3[j]",
+        "        evaluate(t0 + s + h, yt, p, inp, madd, k4, lt, ct)",
+        "        for j in range(N_STATE):",
+        "            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])",
+        "    inputs_at(coef, dt, inp)\n    evaluate(t0 + dt, y, p, inp, madd, k1, lam, cmd)\n\n",
+    ]
+    L.append("@njit(cache=True)\ndef energy(t, y, p):")
+    L.append('    """(T, U) of this node\'s substructures, Eqs. (7)-(8)."""')
+    L.append("    g = ground(t, p)\n    T = 0.0\n    U = 0.0")
+    for k, g in enumerate(groups):
+        o, n = offs[k], sizes[k]
+        L.append(f"    Tk, Uk = body_{body_name(g)}.energy(y[{o}:{o + n}], y[{nq + o}:{nq + o + n}], g, p)")
+        L.append("    T += Tk\n    U += Uk")
+    L.append("    return T, U\n")
+    return "\n".join(L)
+
+
 def parameter_names(bodies: dict[tuple[str, ...], Body]) -> list[str]:
     used: set[str] = set()
     for b in bodies.values():
@@ -349,6 +517,9 @@ def generate() -> dict[str, str]:
         files[f"body_{body_name(g)}.py"] = body_module(bodies[g], params)
     for split in SPLITS.values():
         files[f"system_{split.name}.py"] = system_module(split, bodies, params)
+        sides = sorted({split.side(g[0]) for g in split.bodies()})
+        for side in sides:
+            files[f"node_{split.name}_{side}.py"] = node_module(split, side, bodies, params)
     return files
 
 

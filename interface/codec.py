@@ -1,0 +1,362 @@
+"""The only place where messages become bytes and bytes become messages.
+
+encode(msg) -> bytes and decode(kind, payload) -> message, in the protobuf schema of
+hybridlab.interface.schema. Floats travel as IEEE doubles, bit for bit (NaN and inf included: they are
+valid on the wire; divergence is judged elsewhere).
+
+encode raises ConfigError for a message with a bad name, shape or value. decode raises CodecError, and only
+CodecError, for anything that is not a valid message of the expected kind: undecodable or truncated bytes,
+unknown or non-canonical fields (bytes of another kind: every kind has its own body field numbers), or
+decoded values that fail the same checks as encode.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import re
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+from hybridlab.errors import CodecError, ConfigError
+from hybridlab.interface import messages as m
+from hybridlab.interface.keys import NAME_PATTERN
+from hybridlab.interface.schema import MESSAGE_NAMES, PACKAGE, message_class
+
+_NAME = re.compile(NAME_PATTERN)
+_JOINTS = frozenset(m.JOINTS)
+_F64 = np.dtype(np.float64)
+_UINT64_MAX = 2**64 - 1
+_UINT32_MAX = 2**32 - 1
+_INT64_MAX = 2**63 - 1
+
+_PB: dict[str, Any] = {kind: message_class(kind) for kind in MESSAGE_NAMES}
+_FULL_NAME = {kind: f"{PACKAGE}.{name}" for kind, name in MESSAGE_NAMES.items()}
+
+
+# ---- checks shared by encode (ConfigError) and decode (turned into CodecError) ----
+
+
+_VALID_NAMES: set[str] = set()  # names already checked (run ids and roles repeat every step)
+
+
+def _name(what: str, value: object) -> str:
+    if type(value) is str and value in _VALID_NAMES:
+        return value
+    if value == "":
+        raise ConfigError(f"empty {what}")
+    if type(value) is not str or _NAME.fullmatch(value) is None:
+        raise ConfigError(
+            f"{what} {value!r} is not a valid name (expected [A-Za-z0-9][A-Za-z0-9_.-]{{0,63}})"
+        )
+    if len(_VALID_NAMES) > 4096:
+        _VALID_NAMES.clear()
+    _VALID_NAMES.add(value)
+    return value
+
+
+def _uint(what: str, value: object, top: int) -> int:
+    if type(value) is not int:
+        try:
+            value = operator.index(value)  # type: ignore[arg-type]
+        except TypeError:
+            raise ConfigError(f"{what} {value!r} is not an integer") from None
+    if not 0 <= value <= top:
+        raise ConfigError(f"{what} {value} out of range (expected 0 to {top})")
+    return value
+
+
+def _time(what: str, value: object) -> float:
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ConfigError(f"{what} {value!r} is not a number") from None
+    if not (v >= 0.0 and v != math.inf):
+        raise ConfigError(f"{what} {v!r} [s] is not a finite time >= 0")
+    return v
+
+
+def _header(msg: Any) -> tuple[str, int, float]:
+    return (_name("run_id", msg.run_id), _uint("step", msg.step, _UINT64_MAX), _time("t", msg.t))
+
+
+def _text(what: str, value: object) -> str:
+    if type(value) is not str or not value:
+        raise ConfigError(f"{what} {value!r} is not a non-empty string")
+    return value
+
+
+def _strings(what: str, value: object) -> tuple[str, ...]:
+    if not isinstance(value, tuple | list) or not all(type(s) is str for s in value):
+        raise ConfigError(f"{what} {value!r} is not a tuple of strings")
+    return tuple(value)
+
+
+def _signal_rows(msg: Any) -> tuple[tuple[str, ...], np.ndarray]:
+    joints, values, ncol = msg.joints, msg.values, len(msg.COLUMNS)
+    if type(joints) is not tuple:
+        joints = _strings("joints", joints)
+    if not joints:
+        raise ConfigError("no interfaces (expected one row per cut joint: base, boom)")
+    for j in joints:
+        if type(j) is not str or j not in _JOINTS:
+            raise ConfigError(f"interface joint {j!r} unknown (expected base or boom)")
+    if len(set(joints)) != len(joints):
+        raise ConfigError(f"interface joints {joints!r} repeat a joint")
+    if type(values) is not np.ndarray or values.dtype != _F64:
+        try:
+            values = np.asarray(values, dtype=_F64)
+        except (TypeError, ValueError):
+            kind = type(msg.values).__name__
+            raise ConfigError(f"values of type {kind} are not an array of floats") from None
+    if values.shape != (len(joints), ncol):
+        raise ConfigError(
+            f"values of shape {values.shape} do not match {len(joints)} joint(s) x {ncol} columns "
+            f"({', '.join(msg.COLUMNS)})"
+        )
+    return joints, values
+
+
+def _vector(what: str, values: object) -> np.ndarray:
+    if type(values) is not np.ndarray or values.dtype != _F64:
+        try:
+            values = np.asarray(values, dtype=_F64)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{what} of type {type(values).__name__} are not an array of floats") from None
+    if values.ndim != 1 or values.size == 0:
+        raise ConfigError(
+            f"{what} of shape {values.shape} are not a non-empty vector (expected shape (m,), m >= 1)"
+        )
+    return values
+
+
+# ---- encoders: message -> protobuf message ----
+
+
+# one interface row -> its protobuf submessage; explicit keywords are twice as fast as **dict(zip(...))
+_ROW: dict[str, Callable[[Any, str, list[float]], Any]] = {
+    "command": lambda add, j, r: add(joint=j, x=r[0], y=r[1], delta=r[2], x_d=r[3], y_d=r[4], delta_d=r[5]),
+    "achieved": lambda add, j, r: add(
+        joint=j,
+        x=r[0],
+        y=r[1],
+        delta=r[2],
+        x_d=r[3],
+        y_d=r[4],
+        delta_d=r[5],
+        x_dd=r[6],
+        y_dd=r[7],
+        delta_dd=r[8],
+    ),
+    "measured_force": lambda add, j, r: add(joint=j, F_x=r[0], F_y=r[1], M_z=r[2]),
+}
+
+
+def _enc_signal(msg: Any) -> Any:
+    run_id, step, t = _header(msg)
+    joints, values = _signal_rows(msg)
+    kind = msg.KIND
+    pb = _PB[kind](run_id=run_id, step=step, t=t)
+    add, row = pb.interfaces.add, _ROW[kind]
+    for joint, r in zip(joints, values.tolist(), strict=True):
+        row(add, joint, r)
+    return pb
+
+
+def _enc_state(msg: m.NodeState) -> Any:
+    run_id, step, t = _header(msg)
+    pb = _PB["state"](run_id=run_id, step=step, t=t, role=_name("role", msg.role))
+    pb.values.extend(_vector("values", msg.values).tolist())
+    return pb
+
+
+def _enc_hello(msg: m.Hello) -> Any:
+    run_id, step, t = _header(msg)
+    state_names = _strings("state_names", msg.state_names)
+    if "" in state_names or len(set(state_names)) != len(state_names):
+        raise ConfigError(f"state_names {state_names!r} are empty or repeated")
+    return _PB["hello"](
+        run_id=run_id,
+        step=step,
+        t=t,
+        role=_name("role", msg.role),
+        protocol_version=_uint("protocol_version", msg.protocol_version, _UINT32_MAX),
+        config_hash=_text("config_hash", msg.config_hash),
+        pid=_uint("pid", msg.pid, _INT64_MAX),
+        zid=_text("zid", msg.zid),
+        peers=_strings("peers", msg.peers),
+        state_names=state_names,
+    )
+
+
+def _enc_start(msg: m.Start) -> Any:
+    run_id, step, t = _header(msg)
+    roles = _strings("roles", msg.roles)
+    if not roles:
+        raise ConfigError("no roles (expected the roles that take part in the run)")
+    for role in roles:
+        _name("role", role)
+    return _PB["start"](
+        run_id=run_id, step=step, t=t, config_hash=_text("config_hash", msg.config_hash), roles=roles
+    )
+
+
+def _enc_abort(msg: m.Abort) -> Any:
+    run_id, step, t = _header(msg)
+    return _PB["abort"](
+        run_id=run_id,
+        step=step,
+        t=t,
+        reporter=_name("reporter", msg.reporter),
+        node=_name("node", msg.node),
+        reason=_text("reason", msg.reason),
+    )
+
+
+def _enc_done(msg: m.Done) -> Any:
+    run_id, step, t = _header(msg)
+    return _PB["done"](
+        run_id=run_id,
+        step=step,
+        t=t,
+        role=_name("role", msg.role),
+        wall_time=_time("wall_time", msg.wall_time),
+        overruns=_uint("overruns", msg.overruns, _UINT64_MAX),
+    )
+
+
+_ENCODERS: dict[type, Callable[[Any], Any]] = {
+    m.Command: _enc_signal,
+    m.Achieved: _enc_signal,
+    m.MeasuredForce: _enc_signal,
+    m.NodeState: _enc_state,
+    m.Hello: _enc_hello,
+    m.Start: _enc_start,
+    m.Abort: _enc_abort,
+    m.Done: _enc_done,
+}
+
+
+def encode(msg: m.Message) -> bytes:
+    """The wire bytes of a message (protobuf, schema hybridlab.v1). ConfigError if the message is invalid."""
+    try:
+        encoder = _ENCODERS[type(msg)]
+    except KeyError:
+        expected = ", ".join(c.__name__ for c in _ENCODERS)
+        raise ConfigError(f"cannot encode a {type(msg).__name__} (expected one of {expected})") from None
+    return encoder(msg).SerializeToString()
+
+
+# ---- decoders: protobuf message -> message (checked by re-running the encoder's checks) ----
+
+
+def _dec_signal(cls: Any) -> Callable[[Any], Any]:
+    row = operator.attrgetter(*cls.COLUMNS)
+
+    def dec(pb: Any) -> Any:
+        ifs = pb.interfaces
+        values = np.array([row(p) for p in ifs], dtype=_F64)
+        msg = cls(pb.run_id, pb.step, pb.t, tuple([p.joint for p in ifs]), values)
+        _header(msg)
+        _signal_rows(msg)
+        return msg
+
+    return dec
+
+
+def _dec_state(pb: Any) -> m.NodeState:
+    msg = m.NodeState(pb.run_id, pb.step, pb.t, pb.role, np.fromiter(pb.values, _F64, len(pb.values)))
+    _header(msg)
+    _name("role", msg.role)
+    _vector("values", msg.values)
+    return msg
+
+
+def _checked(encoder: Callable[[Any], Any], msg: Any) -> Any:
+    encoder(msg)
+    return msg
+
+
+_DECODERS: dict[str, Callable[[Any], Any]] = {
+    "command": _dec_signal(m.Command),
+    "achieved": _dec_signal(m.Achieved),
+    "measured_force": _dec_signal(m.MeasuredForce),
+    "state": _dec_state,
+    "hello": lambda pb: _checked(
+        _enc_hello,
+        m.Hello(
+            pb.run_id,
+            pb.role,
+            pb.protocol_version,
+            pb.config_hash,
+            pb.pid,
+            pb.zid,
+            tuple(pb.peers),
+            tuple(pb.state_names),
+            pb.step,
+            pb.t,
+        ),
+    ),
+    "start": lambda pb: _checked(
+        _enc_start, m.Start(pb.run_id, pb.config_hash, tuple(pb.roles), pb.step, pb.t)
+    ),
+    "abort": lambda pb: _checked(
+        _enc_abort, m.Abort(pb.run_id, pb.step, pb.t, pb.reporter, pb.node, pb.reason)
+    ),
+    "done": lambda pb: _checked(
+        _enc_done, m.Done(pb.run_id, pb.step, pb.t, pb.role, pb.wall_time, pb.overruns)
+    ),
+}
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+class SupportsToBytes(Protocol):
+    """Anything with to_bytes() -> bytes, such as a zenoh.ZBytes sample payload."""
+
+    def to_bytes(self) -> bytes: ...
+
+
+def _as_bytes(kind: str, payload: object) -> bytes:
+    try:
+        if isinstance(payload, bytearray | memoryview):
+            payload = bytes(payload)
+        else:
+            to_bytes = getattr(payload, "to_bytes", None)
+            payload = to_bytes() if callable(to_bytes) else payload
+    except Exception as exc:
+        raise CodecError(
+            f"{kind} payload of type {type(payload).__name__} unreadable: {_one_line(exc)}"
+        ) from exc
+    if type(payload) is not bytes:
+        raise CodecError(f"{kind} payload is a {type(payload).__name__} (expected bytes)")
+    return payload
+
+
+def decode(kind: str, payload: bytes | bytearray | memoryview | SupportsToBytes) -> m.Message:
+    """The message of `kind` ("command", ..., "done") encoded in `payload`.
+
+    Also accepts any object with a to_bytes() method (a zenoh.ZBytes). Raises CodecError, and nothing
+    else, if the kind is unknown or the bytes are not a valid, canonically encoded message of that kind.
+    """
+    decoder = _DECODERS.get(kind) if type(kind) is str else None
+    if decoder is None:
+        raise CodecError(f"unknown kind {kind!r} (expected one of {', '.join(_DECODERS)})")
+    if type(payload) is not bytes:
+        payload = _as_bytes(kind, payload)
+    try:
+        pb = _PB[kind]()
+        pb.ParseFromString(payload)
+        pb.DiscardUnknownFields()
+        if pb.ByteSize() != len(payload):
+            raise CodecError(
+                f"its {len(payload)} bytes re-encode to {pb.ByteSize()}: unknown fields or a non-canonical "
+                "encoding (bytes of another kind?)"
+            )
+        return decoder(pb)
+    except Exception as exc:  # arbitrary bytes must only ever give CodecError
+        raise CodecError(f"not a valid {_FULL_NAME[kind]}: {_one_line(exc)}") from exc

@@ -1,0 +1,178 @@
+"""How messages travel: zenoh 1.10 sessions, publishers and endpoints for a run.
+
+Measured on the 2-core target machine (/work/shared/MEASURED.md, peer mode, explicit tcp/127.0.0.1):
+
+- Congestion control: zenoh's default, DROP, silently loses samples when a subscriber falls behind (a burst
+  of 50,000 gave ~16,000). BLOCK delivered every sample and throttled the publisher instead, so every
+  publisher of the lockstep protocol uses BLOCK with reliable delivery (declare_publisher). A BLOCKed
+  link that makes no progress for transport/link/tx/queue/congestion_control/block/wait_before_close
+  (5 s by default) is closed by zenoh.
+- Liveliness: a killed process's token disappears in ~3 ms (its socket closes); a frozen one (SIGSTOP) only
+  when its lease expires: transport/link/tx/lease, 10 s by default, set here to lease_ms = 1000 (measured
+  0.75 s). keep_alive is how many keep-alive messages a node sends per lease.
+- Latency: a ping-pong round trip with a blocking subscriber.recv() is ~160 µs with the default runtime and
+  ~33 µs with ZENOH_RUNTIME = LOW_LATENCY_RUNTIME (low_latency_runtime_env, for child processes; the
+  variable is read when zenoh starts). A 3-process ring ran ~2,600 steps/s by default and ~5,200 with it.
+- subscriber.recv() has no timeout: wake it with a session-local put on a key it subscribes to
+  (wake_subscriber). Undeclaring it from another thread while it blocks raises "RuntimeError: Already
+  borrowed".
+- Through a router (a Python session in mode "router") is ~2x slower than peer to peer.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import socket
+import time
+from collections.abc import Sequence
+from typing import Any, Literal
+
+import zenoh
+
+from hybridlab.errors import ConfigError
+
+#: ZENOH_RUNTIME that measured ~33 µs loopback round trips (vs ~160 µs by default) on 2 cores
+LOW_LATENCY_RUNTIME = (
+    "(app: (handover: rx), acc: (handover: rx), tx: (handover: rx), net: (handover: rx), "
+    "rx: (worker_threads: 1))"
+)
+MODES: tuple[str, ...] = ("peer", "client", "router")
+_ENDPOINT = re.compile(r"tcp/(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-]*):(?P<port>[0-9]{1,5})")
+
+#: publish with express=True (each put goes out at once instead of waiting to be batched). Measured with
+#: benchmarks/bench_codec.py --transport (2 processes, encoded Command ping-pong, idle 2-core machine): the
+#: median round trip was 0-20% lower with express in 5 of 6 paired runs (e.g. 121 vs 130 µs), never
+#: clearly worse; the machine is noisy (the same runs gave 34-42 µs when the CPUs were kept busy).
+EXPRESS = True
+
+
+def validate_endpoint(endpoint: object) -> str:
+    """Return `endpoint` if it looks like tcp/HOST:PORT (HOST a name, IPv4 or [IPv6]); ConfigError if not."""
+    match = _ENDPOINT.fullmatch(endpoint) if isinstance(endpoint, str) else None
+    if match is None or not 0 <= int(match["port"]) <= 65535:
+        raise ConfigError(
+            f"zenoh endpoint {endpoint!r} is not valid (expected tcp/HOST:PORT, e.g. tcp/127.0.0.1:7447)"
+        )
+    return endpoint  # type: ignore[return-value]
+
+
+def zenoh_config(
+    *,
+    mode: Literal["peer", "client", "router"] = "peer",
+    listen: Sequence[str] = (),
+    connect: Sequence[str] = (),
+    lease_ms: int = 1000,
+    keep_alive: int = 4,
+) -> zenoh.Config:
+    """A zenoh configuration for one node of a run.
+
+    Multicast scouting is off (and gossip too in peer mode): nodes find each other only through the
+    explicit `listen` and `connect` endpoints (tcp/HOST:PORT). `lease_ms` [ms] is how long a silent peer is
+    kept (transport/link/tx/lease: a frozen peer's liveliness token goes after about that long);
+    `keep_alive` keep-alive messages are sent per lease. Mode "router" makes this session a router (there
+    is no zenohd on PyPI), for the multi-machine topology. ConfigError on a bad value.
+    """
+    problems: list[str] = []
+    if mode not in MODES:
+        problems.append(f"zenoh mode {mode!r} unknown (expected one of {', '.join(MODES)})")
+    for what, endpoints in (("listen", listen), ("connect", connect)):
+        if isinstance(endpoints, str):
+            problems.append(f"{what} endpoints {endpoints!r} must be a sequence of strings, not one string")
+            continue
+        for endpoint in endpoints:
+            try:
+                validate_endpoint(endpoint)
+            except ConfigError as exc:
+                problems.extend(exc.problems)
+    if type(lease_ms) is not int or not 100 <= lease_ms <= 3_600_000:
+        problems.append(f"lease_ms {lease_ms!r} out of range (expected an integer from 100 to 3600000 ms)")
+    if type(keep_alive) is not int or not 1 <= keep_alive <= 100:
+        problems.append(f"keep_alive {keep_alive!r} out of range (expected an integer from 1 to 100)")
+    if problems:
+        raise ConfigError(problems)
+
+    config = zenoh.Config()
+    settings: dict[str, Any] = {
+        "mode": mode,
+        "scouting/multicast/enabled": False,
+        "transport/link/tx/lease": lease_ms,
+        "transport/link/tx/keep_alive": keep_alive,
+        "connect/endpoints": list(connect),
+    }
+    if listen or mode == "peer":
+        # a peer with no listen endpoint must not open zenoh's default (tcp/[::]:0 on every interface)
+        settings["listen/endpoints"] = list(listen)
+    if mode == "peer":
+        settings["scouting/gossip/enabled"] = False
+    for key, value in settings.items():
+        config.insert_json5(key, json.dumps(value))
+    return config
+
+
+def declare_publisher(session: zenoh.Session, key: str, *, express: bool = EXPRESS) -> zenoh.Publisher:
+    """A publisher for the lockstep protocol: CongestionControl.BLOCK, reliable, express by default.
+
+    BLOCK never drops a sample (DROP, zenoh's default, loses them under load); a full queue blocks put().
+    """
+    return session.declare_publisher(
+        key,
+        congestion_control=zenoh.CongestionControl.BLOCK,
+        reliability=zenoh.Reliability.RELIABLE,
+        express=express,
+    )
+
+
+def put_options(*, express: bool = EXPRESS) -> dict[str, Any]:
+    """Keyword arguments for session.put with the same delivery as declare_publisher (except reliability,
+    which is a property of publishers only: session.put uses the default, reliable)."""
+    return {"congestion_control": zenoh.CongestionControl.BLOCK, "express": express}
+
+
+def wait_matching(publisher: zenoh.Publisher, timeout: float) -> bool:
+    """Wait up to `timeout` [s] until some subscriber matches the publisher; True if one does.
+
+    Publish only after this: zenoh delivers a put only to subscribers already known to the publisher.
+    """
+    deadline = time.monotonic() + timeout
+    while not is_matching(publisher):
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.001)
+    return True
+
+
+def is_matching(publisher: zenoh.Publisher) -> bool:
+    """Whether some subscriber matches the publisher now.
+
+    zenoh 1.10's publisher.matching_status is a MatchingStatus object (always truthy), not the bool its
+    type stub says: the answer is its .matching.
+    """
+    status: Any = publisher.matching_status
+    return bool(status.matching) if hasattr(status, "matching") else bool(status)
+
+
+def wake_subscriber(session: zenoh.Session, key: str, payload: bytes = b"") -> None:
+    """Wake a subscriber of this session blocked in recv() on `key` (which must match its key expression).
+
+    The put stays in the session (Locality.SESSION_LOCAL): the subscriber gets a sample with this payload,
+    nobody else does. subscriber.recv() has no timeout, so this is how another thread stops a wait.
+    """
+    session.put(key, payload, allowed_destination=zenoh.Locality.SESSION_LOCAL)
+
+
+def free_tcp_endpoint() -> str:
+    """A currently free loopback endpoint "tcp/127.0.0.1:PORT" (port chosen by the OS, then released)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    return f"tcp/127.0.0.1:{port}"
+
+
+def low_latency_runtime_env() -> dict[str, str]:
+    """Environment for a child process whose zenoh runtime gives ~33 µs loopback round trips.
+
+    Merge it into the child's environment (os.environ | low_latency_runtime_env()). To get the default
+    runtime, remove ZENOH_RUNTIME from the environment: an empty value makes zenoh.open crash.
+    """
+    return {"ZENOH_RUNTIME": LOW_LATENCY_RUNTIME}

@@ -1,0 +1,94 @@
+"""The actuator/controller node: the PI controller and spring-mass-damper actuator of every interface
+channel (Eqs. 73-74, `hybridlab.mechanics.actuator`). It receives commands and sends achieved motion;
+it never sees a substructure (OpenFresco's "control" layer: it only drives and reads).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hybridlab.mechanics.actuator import advance, pi_smd_acceleration
+from hybridlab.nodes import inputs as poly
+from hybridlab.nodes.base import Rows, StepNode, initial_interface
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.plan import Signal
+
+CHANNELS = ("x", "y", "delta")
+
+
+class ActuatorNode(StepNode):
+    role = "actuator"
+
+    def __init__(self, config: RunConfig) -> None:
+        super().__init__(config)
+        self.joints = tuple(c.joint for c in self.system.split.cuts)
+        nq, n = self.system.nq, len(self.joints)
+        blocks = self.y0[2 * nq : 2 * nq + 9 * n].reshape(n, 3, 3)  # (joint, u_p|w|z, channel)
+        self.x = np.ascontiguousarray(blocks.transpose(1, 0, 2).reshape(3, 3 * n))
+        a = self.params.actuator
+        self.gains = np.array([a.m_a, a.c_a, a.k_a, a.k_p, a.k_i])
+        self.acc = np.zeros(3 * n)
+        self.m = config.substeps()
+        self.start = initial_interface(self.system, self.y0, self.p)
+        self.source: dict[str, tuple[Signal, int]] = {}
+        for s in self.inputs:
+            for r, j in enumerate(s.joints):
+                self.source[j] = (s, r)
+        self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        return tuple(f"{j}.{v}_{c}" for v in ("u_p", "w", "z") for j in self.joints for c in CHANNELS)
+
+    def state(self) -> np.ndarray:
+        return self.x.reshape(-1).copy()
+
+    def _command_at_start(self, inputs: Rows, joint: str) -> np.ndarray:
+        sig, row = self.source[joint]
+        return np.asarray(inputs[sig])[row] if sig in inputs else self.start[joint]["command"]
+
+    def _achieved(self) -> Rows:
+        out: Rows = {}
+        for s in self.outputs:
+            rows = []
+            for j in s.joints:
+                i = 3 * self.joints.index(j)
+                rows.append(np.concatenate([self.x[0, i : i + 3], self.x[1, i : i + 3], self.acc[i : i + 3]]))
+            out[s] = np.array(rows)
+        return out
+
+    def initial(self, inputs: Rows) -> Rows:
+        g = self.gains
+        for j in self.joints:
+            c = self._command_at_start(inputs, j)
+            i = 3 * self.joints.index(j)
+            for ch in range(3):
+                self.acc[i + ch] = pi_smd_acceleration(
+                    c[ch], c[3 + ch], self.x[0, i + ch], self.x[1, i + ch], self.x[2, i + ch], *g
+                )
+        for s in self.inputs:
+            if not s.lagged:
+                self.history[s].append(np.asarray(inputs[s], dtype=float))
+        return self._achieved()
+
+    def step(self, k: int, inputs: Rows) -> Rows:
+        dt = self.config.dt
+        coef = np.zeros((3 * len(self.joints), poly.N_COEF))
+        for j in self.joints:
+            sig, row = self.source[j]
+            new = np.asarray(inputs[sig])[row]
+            h = self.history[sig]
+            i = 3 * self.joints.index(j)
+            if sig.lagged:
+                prev = h[-1][row][3:6] if h else None
+                coef[i : i + 3] = poly.taylor_command(new[:3], new[3:], prev, dt)
+            else:
+                cur = h[-1][row]
+                coef[i : i + 3] = poly.hermite3(cur[:3], cur[3:], new[:3], new[3:], dt)
+        advance(dt, self.m, self.x, coef, self.gains, self.acc)
+        for s in self.inputs:
+            h = self.history[s]
+            h.append(np.asarray(inputs[s], dtype=float))
+            if len(h) > 2:
+                del h[0]
+        return self._achieved()

@@ -1,0 +1,154 @@
+"""The configuration of one distributed run: what every node must agree on (its hash is checked at the
+handshake), as a typed frozen object with the paper's values as defaults and a JSON form for the wire
+and for `hybridlab node ROLE --config FILE`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import secrets
+import time
+from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from hybridlab.errors import ConfigError
+from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.splits import SPLITS
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """One lockstep run. Times in seconds; `params` holds Appendix A and the excitation (A, Omega).
+
+    steps = duration / dt lockstep steps; every node publishes its state every dt_out (a multiple of dt);
+    each substructure and actuator integrates its step in sub-steps no longer than max_substep;
+    the measured force is extrapolated over a step with a polynomial of order `extrapolation` (0..2).
+    """
+
+    run_id: str
+    system: str = "HS1"
+    dt: float = 1e-3
+    duration: float = 20.0
+    dt_out: float = 0.01
+    max_substep: float = 2.5e-4
+    extrapolation: int = 1
+    inertia_compensation: bool = True
+    step_deadline: float = 1.0
+    startup_timeout: float = 60.0
+    realtime: bool = False
+    params: CraneParameters = field(default_factory=CraneParameters)
+
+    def __post_init__(self) -> None:
+        problems: list[str] = []
+        if self.system not in SPLITS:
+            problems.append(f"system = {self.system!r} (expected one of {', '.join(SPLITS)})")
+        for name in ("dt", "duration", "dt_out", "max_substep", "step_deadline", "startup_timeout"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+                problems.append(f"{name} = {v!r} must be a positive finite number of seconds")
+        if not problems:
+            for name in ("duration", "dt_out"):
+                ratio = getattr(self, name) / self.dt
+                if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+                    problems.append(f"{name} = {getattr(self, name)!r} must be a whole number of dt = {self.dt!r}")
+        if self.extrapolation not in (0, 1, 2) or isinstance(self.extrapolation, bool):
+            problems.append(f"extrapolation = {self.extrapolation!r} must be 0, 1 or 2")
+        from hybridlab.interface.keys import validate_name
+
+        try:
+            validate_name("run id", self.run_id)
+        except ConfigError as e:
+            problems += e.problems
+        if problems:
+            raise ConfigError(problems)
+
+    @property
+    def steps(self) -> int:
+        return round(self.duration / self.dt)
+
+    @property
+    def state_every(self) -> int:
+        return round(self.dt_out / self.dt)
+
+    def substeps(self) -> int:
+        return max(1, math.ceil(self.dt / self.max_substep - 1e-9))
+
+    def t(self, k: int) -> float:
+        """t_k = k dt, computed from k (never accumulated)."""
+        return k * self.dt
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+
+    def hash(self) -> str:
+        """sha256 of the canonical JSON: equal on every node of a run or the handshake fails."""
+        return hashlib.sha256(self.to_json().encode()).hexdigest()[:16]
+
+    def save(self, path: Path) -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(self.to_dict(), indent=2, sort_keys=True) + "\n")
+
+    @staticmethod
+    def from_dict(data: Any) -> RunConfig:
+        """Build from parsed JSON; every unknown key or bad value is reported at once."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"run configuration must be a JSON object, got {type(data).__name__}")
+        problems: list[str] = []
+        top = {f.name for f in fields(RunConfig)}
+        for k in data:
+            if k not in top:
+                problems.append(f"unknown key {k!r} (expected one of {', '.join(sorted(top))})")
+        params = CraneParameters()
+        if "params" in data:
+            try:
+                params = _build(CraneParameters, data["params"], "params", problems)
+            except ConfigError as e:
+                problems += e.problems
+        if "run_id" not in data:
+            problems.append("missing key 'run_id'")
+        if problems:
+            raise ConfigError(problems)
+        kwargs = {k: v for k, v in data.items() if k != "params"}
+        return RunConfig(**kwargs, params=params)
+
+    @staticmethod
+    def load(path: Path) -> RunConfig:
+        try:
+            data = json.loads(Path(path).read_text())
+        except json.JSONDecodeError as e:
+            raise ConfigError(f"{path}: not valid JSON ({e.msg} at line {e.lineno})") from None
+        return RunConfig.from_dict(data)
+
+    def with_changes(self, **changes: Any) -> RunConfig:
+        return replace(self, **changes)
+
+
+def _build(cls: Any, data: Any, where: str, problems: list[str]) -> Any:
+    if not isinstance(data, dict):
+        problems.append(f"{where} must be an object, got {data!r}")
+        return cls()
+    known = {f.name: f for f in fields(cls)}
+    kwargs: dict[str, Any] = {}
+    for k, v in data.items():
+        if k not in known:
+            problems.append(f"unknown key {where}.{k} (expected one of {', '.join(known)})")
+            continue
+        default = getattr(cls(), k) if not is_dataclass(cls) or k in known else None
+        if is_dataclass(default):
+            kwargs[k] = _build(type(default), v, f"{where}.{k}", problems)
+        elif isinstance(default, tuple):
+            kwargs[k] = tuple(v) if isinstance(v, list) else v
+        else:
+            kwargs[k] = v
+    return cls(**kwargs)
+
+
+def new_run_id(system: str) -> str:
+    """A fresh run id: system, UTC time and 4 random hex digits (two runs at once never share keys)."""
+    return f"{system}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{secrets.token_hex(2)}"

@@ -1,0 +1,46 @@
+"""Every role of a run stepped in one process, in the lockstep order, without zenoh.
+
+The same step functions and the same message rows as the distributed run, so a distributed run must
+reproduce it bit for bit (a test checks it); also the fast way to study the emulator's splitting error.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from hybridlab.nodes.actuator import ActuatorNode
+from hybridlab.nodes.base import Rows, StepNode
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.substructure import SubstructureNode
+from hybridlab.nodes.trajectory import Trajectory
+
+
+def make_node(config: RunConfig, role: str) -> StepNode:
+    if role == "actuator":
+        return ActuatorNode(config)
+    return SubstructureNode(config, role)
+
+
+def run_inprocess(config: RunConfig) -> Trajectory:
+    """Run `config` to its end; states sampled every dt_out."""
+    from hybridlab.nodes.plan import plan_of
+
+    plan = plan_of(config.system)
+    nodes = [make_node(config, r) for r in plan.roles]
+    start = time.perf_counter()
+    mailbox: Rows = {}
+    for node in nodes:
+        mailbox.update(node.initial({s: mailbox[s] for s in node.inputs if s in mailbox}))
+    every = config.state_every
+    samples: dict[str, list[np.ndarray]] = {n.role: [n.state()] for n in nodes}
+    for k in range(config.steps):
+        for node in nodes:
+            mailbox.update(node.step(k, {s: mailbox[s] for s in node.inputs}))
+        if (k + 1) % every == 0:
+            for n in nodes:
+                samples[n.role].append(n.state())
+    wall = time.perf_counter() - start
+    t = np.arange(len(samples[plan.roles[0]])) * config.dt_out
+    return Trajectory(config, t, {r: np.array(v) for r, v in samples.items()}, wall)

@@ -1,0 +1,92 @@
+"""Interface signals over one lockstep step as polynomials in the time s in [0, dt] since t_k.
+
+A node holds an input at the two ends of its step when the producer stepped before it (interpolation)
+and only at t_k and earlier when the producer steps after it (extrapolation, DESIGN.md's lockstep rule).
+Each function returns coefficients c[0..5] of sum_j c_j s^j for every channel: shape (n, 6). A motion
+polynomial also gives the rate and acceleration that a node uses, so pose, rate and acceleration of a
+driven interface are always consistent.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+N_COEF = 6
+
+
+def hermite5(u0: np.ndarray, v0: np.ndarray, a0: np.ndarray, u1: np.ndarray, v1: np.ndarray,
+             a1: np.ndarray, h: float) -> np.ndarray:
+    """Quintic matching value, rate and acceleration at s = 0 and s = h (achieved motion, O(h^6))."""
+    d = u1 - (u0 + v0 * h + 0.5 * a0 * h * h)
+    dv = v1 - (v0 + a0 * h)
+    da = a1 - a0
+    c = np.zeros((len(u0), N_COEF))
+    c[:, 0], c[:, 1], c[:, 2] = u0, v0, 0.5 * a0
+    c[:, 3] = (10.0 * d - 4.0 * dv * h + 0.5 * da * h * h) / h**3
+    c[:, 4] = (-15.0 * d + 7.0 * dv * h - da * h * h) / h**4
+    c[:, 5] = (6.0 * d - 3.0 * dv * h + 0.5 * da * h * h) / h**5
+    return c
+
+
+def hermite3(u0: np.ndarray, v0: np.ndarray, u1: np.ndarray, v1: np.ndarray, h: float) -> np.ndarray:
+    """Cubic matching value and rate at s = 0 and s = h (command, O(h^4))."""
+    c = np.zeros((len(u0), N_COEF))
+    c[:, 0], c[:, 1] = u0, v0
+    c[:, 2] = (3.0 * (u1 - u0) - (2.0 * v0 + v1) * h) / h**2
+    c[:, 3] = (2.0 * (u0 - u1) + (v0 + v1) * h) / h**3
+    return c
+
+
+def linear(f0: np.ndarray, f1: np.ndarray, h: float) -> np.ndarray:
+    """Straight line from f0 at s = 0 to f1 at s = h (a measured force known at both ends)."""
+    c = np.zeros((len(f0), N_COEF))
+    c[:, 0], c[:, 1] = f0, (f1 - f0) / h
+    return c
+
+
+def extrapolate(history: list[np.ndarray], h: float, order: int) -> np.ndarray:
+    """Polynomial through the last order+1 samples (history[-1] at s = 0, history[-2] at s = -h, ...),
+    continued over the step; fewer samples at the start of a run lower the order."""
+    n = min(order, len(history) - 1)
+    f0 = history[-1]
+    c = np.zeros((len(f0), N_COEF))
+    c[:, 0] = f0
+    if n >= 1:
+        fm1 = history[-2]
+        if n == 1:
+            c[:, 1] = (f0 - fm1) / h
+        else:
+            fm2 = history[-3]
+            c[:, 1] = (3.0 * f0 - 4.0 * fm1 + fm2) / (2.0 * h)
+            c[:, 2] = (f0 - 2.0 * fm1 + fm2) / (2.0 * h * h)
+    return c
+
+
+def taylor_motion(u0: np.ndarray, v0: np.ndarray, a0: np.ndarray, a_prev: np.ndarray | None,
+                  h: float) -> np.ndarray:
+    """Motion continued from its value, rate and acceleration at s = 0 (and the jerk from the previous
+    acceleration, if known): a driven interface whose actuator steps after the node."""
+    c = np.zeros((len(u0), N_COEF))
+    c[:, 0], c[:, 1], c[:, 2] = u0, v0, 0.5 * a0
+    if a_prev is not None:
+        c[:, 3] = (a0 - a_prev) / (6.0 * h)
+    return c
+
+
+def taylor_command(u0: np.ndarray, v0: np.ndarray, v_prev: np.ndarray | None, h: float) -> np.ndarray:
+    """Command continued from its value and rate at s = 0 (and the rate's change over the last step)."""
+    c = np.zeros((len(u0), N_COEF))
+    c[:, 0], c[:, 1] = u0, v0
+    if v_prev is not None:
+        c[:, 2] = (v0 - v_prev) / (2.0 * h)
+    return c
+
+
+def value(c: np.ndarray, s: float, derivative: int = 0) -> np.ndarray:
+    """Evaluate the polynomials c (n, 6) or their first/second derivative at s (tests, actuator)."""
+    powers = np.arange(N_COEF)
+    if derivative == 0:
+        return c @ (s**powers)
+    if derivative == 1:
+        return c[:, 1:] @ (powers[1:] * s ** (powers[1:] - 1))
+    return c[:, 2:] @ (powers[2:] * (powers[2:] - 1) * s ** (powers[2:] - 2))

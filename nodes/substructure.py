@@ -1,0 +1,203 @@
+"""The computational and the physical node: the substructures on one side of every cut.
+
+Both are the same step function over the generated node equations (`mechanics/generated/node_*`): a
+port the node follows is driven to the actuator's achieved motion and yields the reaction (the load
+cell); a port it commands receives the measured force and yields the command. The physical specimen is
+"simulated analytically": RK4 in sub-steps of at most `max_substep` inside every lockstep step, as a
+real specimen moves continuously between two controller samples.
+"""
+
+from __future__ import annotations
+
+import importlib
+from types import ModuleType
+
+import numpy as np
+
+from hybridlab.errors import RunError
+from hybridlab.nodes import inputs as poly
+from hybridlab.nodes.base import Rows, StepNode, initial_interface
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.plan import Signal, cut_sides
+
+
+class SubstructureNode(StepNode):
+    """role "computational" (side C) or "physical" (side P) of `config.system`."""
+
+    def __init__(self, config: RunConfig, role: str) -> None:
+        self.role = role
+        super().__init__(config)
+        side = "C" if role == "computational" else "P"
+        self.module: ModuleType = importlib.import_module(
+            f"hybridlab.mechanics.generated.node_{self.system.name}_{side}"
+        )
+        m = self.module
+        assert tuple(m.PARAMETERS) == tuple(self.system.module.PARAMETERS)
+        idx = np.array(m.SYSTEM_INDEX, dtype=int)
+        nq = self.system.nq
+        model = []  # the interface model's actuator starts like the real one (paper-notes N5, N13)
+        cuts = [c.joint for c in self.system.split.cuts]
+        for j in m.COMMANDS:
+            kc = cuts.index(j)
+            model.append(self.y0[2 * nq + 9 * kc : 2 * nq + 9 * kc + 9])
+        self.y = np.concatenate([self.y0[idx], self.y0[nq + idx], *model])
+        self.n_body = 2 * len(idx)
+        self.lam = np.zeros(3 * len(m.FOLLOWS))
+        self.cmd = np.zeros(9 * len(m.COMMANDS))
+        # Interface model (paper-notes N13) on every port whose measured force is extrapolated.
+        self.madd = np.zeros((len(m.COMMANDS), 3, 3))
+        self.model_history: list[list[np.ndarray]] = [[] for _ in m.COMMANDS]
+        self.m = config.substeps()
+        self.start = initial_interface(self.system, self.y0, self.p)
+        # where each port's input comes from
+        self.follow_src = [self._source("achieved", j) for j in m.FOLLOWS]
+        self.command_src = [self._source("measured_force", j) for j in m.COMMANDS]
+        self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
+        if config.inertia_compensation:
+            for i, (sig, _row) in enumerate(self.command_src):
+                if sig.lagged:
+                    self.madd[i] = interface_mass(config, m.COMMANDS[i])
+        self.m = max(self.m, rk4_substeps(config.dt, self.spectral_radius()))
+
+    def spectral_radius(self) -> float:
+        """Largest |eigenvalue| of this node's equations at t = 0 (1/s), from a finite-difference
+        Jacobian: the stiff cable, the boom, and the interface model bound the stable RK4 sub-step."""
+        m = self.module
+        inp = np.zeros(m.N_INPUT)
+        for i, (sig, row) in enumerate(self.follow_src):
+            inp[9 * i : 9 * i + 9] = self.start[sig.joints[row]]["achieved"]
+        n = m.N_STATE
+        f0, f1 = np.empty(n), np.empty(n)
+        lam, cmd = np.empty_like(self.lam), np.empty_like(self.cmd)
+        m.evaluate(0.0, self.y, self.p, inp, self.madd, f0, lam, cmd)
+        jac = np.empty((n, n))
+        for j in range(n):
+            e = max(1e-7, 1e-7 * abs(self.y[j]))
+            yj = self.y.copy()
+            yj[j] += e
+            m.evaluate(0.0, yj, self.p, inp, self.madd, f1, lam, cmd)
+            jac[:, j] = (f1 - f0) / e
+        return float(np.max(np.abs(np.linalg.eigvals(jac))))
+
+    def _source(self, kind: str, joint: str) -> tuple[Signal, int]:
+        for s in self.inputs:
+            if s.kind == kind and joint in s.joints:
+                return s, s.joints.index(joint)
+        raise RunError(f"{self.role}: no {kind} input for joint {joint!r}")  # a plan/codegen mismatch
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        c = tuple(self.module.COORDINATES)
+        return c + tuple(f"{n}_d" for n in c)
+
+    def state(self) -> np.ndarray:
+        """(q, qd) of this node's substructures (the interface model's states are internal)."""
+        return self.y[: self.n_body].copy()
+
+    def _remember(self, inputs: Rows) -> None:
+        for s in inputs:
+            h = self.history[s]
+            h.append(np.asarray(inputs[s], dtype=float))
+            if len(h) > 3:
+                del h[0]
+
+    def _outputs(self) -> Rows:
+        m = self.module
+        out: Rows = {}
+        for s in self.outputs:
+            if s.kind == "command":
+                rows = [self.cmd[9 * m.COMMANDS.index(j) : 9 * m.COMMANDS.index(j) + 6] for j in s.joints]
+            else:
+                rows = [self.lam[3 * m.FOLLOWS.index(j) : 3 * m.FOLLOWS.index(j) + 3] for j in s.joints]
+            out[s] = np.array(rows)
+        return out
+
+    def initial(self, inputs: Rows) -> Rows:
+        m = self.module
+        inp = np.zeros(m.N_INPUT)
+        for i, (sig, row) in enumerate(self.follow_src):
+            inp[9 * i : 9 * i + 9] = inputs[sig][row] if sig in inputs else self.start[sig.joints[row]]["achieved"]
+        for i, (sig, row) in enumerate(self.command_src):
+            if sig in inputs:
+                inp[9 * len(m.FOLLOWS) + 3 * i : 9 * len(m.FOLLOWS) + 3 * i + 3] = inputs[sig][row]
+        dy = np.empty(m.N_STATE)
+        m.evaluate(0.0, self.y, self.p, inp, self.madd, dy, self.lam, self.cmd)
+        self._remember_model()
+        # An interpolated input's history starts with its step-0 message; an extrapolated one's starts
+        # with the step-0 message it receives at step 0.
+        self._remember({s: inputs[s] for s in self.inputs if not s.lagged})
+        return self._outputs()
+
+    def step(self, k: int, inputs: Rows) -> Rows:
+        m, dt = self.module, self.config.dt
+        coef = np.zeros((m.N_COEF, poly.N_COEF))
+        for i, (sig, row) in enumerate(self.follow_src):
+            h = self.history[sig]
+            new = np.asarray(inputs[sig])[row]
+            if sig.lagged:
+                prev = h[-1][row][6:9] if h else None
+                coef[3 * i : 3 * i + 3] = poly.taylor_motion(new[:3], new[3:6], new[6:9], prev, dt)
+            else:
+                cur = h[-1][row]
+                coef[3 * i : 3 * i + 3] = poly.hermite5(cur[:3], cur[3:6], cur[6:9], new[:3], new[3:6], new[6:9], dt)
+        nf = len(m.FOLLOWS)
+        for i, (sig, row) in enumerate(self.command_src):
+            r0 = 3 * (nf + i)
+            if sig.lagged:
+                hist = [x[row] for x in self.history[sig][-2:]] + [np.asarray(inputs[sig])[row]]
+                coef[r0 : r0 + 3] = poly.extrapolate(hist, dt, self.config.extrapolation)
+            else:
+                coef[r0 : r0 + 3] = poly.linear(self.history[sig][-1][row], np.asarray(inputs[sig])[row], dt)
+        for i in range(len(m.COMMANDS)):  # measured less modelled force, both extrapolated (N13)
+            if np.any(self.madd[i]):
+                r0 = 3 * (nf + i)
+                coef[r0 : r0 + 3] -= poly.extrapolate(self.model_history[i], dt, self.config.extrapolation)
+        m.advance(self.config.t(k), dt, self.m, self.y, self.p, coef, self.madd, self.lam, self.cmd)
+        self._remember_model()
+        self._remember(inputs)
+        if not np.all(np.isfinite(self.y)):
+            raise RunError(f"{self.role}: the state became non-finite at step {k + 1}")
+        return self._outputs()
+
+    def _remember_model(self) -> None:
+        for i, h in enumerate(self.model_history):
+            h.append(self.cmd[9 * i + 6 : 9 * i + 9].copy())
+            if len(h) > 3:
+                del h[0]
+
+
+def rk4_substeps(dt: float, radius: float, margin: float = 2.5) -> int:
+    """Sub-steps of one step so that h |lambda|max <= margin, inside RK4's stability region (2.78 on
+    the real axis, 2.83 on the imaginary)."""
+    return max(1, int(np.ceil(dt * radius / margin)))
+
+
+def interface_mass(config: RunConfig, joint: str) -> np.ndarray:
+    """The following side's instantaneous interface mass at `joint` at t = 0: dF/d(u_p'') (3, 3).
+
+    It is the mass of every member beyond the joint, as if rigidly joined (in HS3 the boom rides on
+    the cabin through the second actuator), taken from the one-cut split with the same cut; a lab
+    identifies it on the installed specimen before the test (paper-notes N13).
+    """
+    from hybridlab.mechanics.splits import SPLITS, get_split
+
+    cut = next(c for c in get_split(config.system).cuts if c.joint == joint)
+    one = next(s for s in SPLITS.values() if s.cuts == (cut,))
+    follower = next(f for j, _c, f in cut_sides(one) if j == joint)
+    config = config.with_changes(system=one.name)
+    node = SubstructureNode(config.with_changes(inertia_compensation=False), follower)
+    m = node.module
+    i = m.FOLLOWS.index(joint)
+    inp = np.zeros(m.N_INPUT)
+    inp[9 * i : 9 * i + 9] = node.start[joint]["achieved"]
+    madd = np.zeros((len(m.COMMANDS), 3, 3))
+    dy, lam, cmd = np.empty(m.N_STATE), np.empty(3 * len(m.FOLLOWS)), np.empty(9 * len(m.COMMANDS))
+    m.evaluate(0.0, node.y, node.p, inp, madd, dy, lam, cmd)
+    base = lam[3 * i : 3 * i + 3].copy()
+    out = np.empty((3, 3))
+    for j in range(3):
+        e = inp.copy()
+        e[9 * i + 6 + j] += 1.0
+        m.evaluate(0.0, node.y, node.p, e, madd, dy, lam, cmd)
+        out[:, j] = lam[3 * i : 3 * i + 3] - base
+    return 0.5 * (out + out.T)

@@ -1,0 +1,51 @@
+"""A distributed run's sampled states, assembled into the monolithic system's layout so that the
+paper's error norms and every analysis of `hybridlab.analysis` apply to it unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hybridlab.analysis.monolithic import Solution
+from hybridlab.analysis.systems import load_system
+from hybridlab.nodes.config import RunConfig
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """States of every role at t = 0, dt_out, 2 dt_out, ...: states[role] has shape (len(t), n_role)."""
+
+    config: RunConfig
+    t: np.ndarray
+    states: dict[str, np.ndarray]
+    wall_time: float = 0.0
+
+    def solution(self) -> Solution:
+        """The run as a `Solution` of its system (q, qd, actuator states) with every observable."""
+        import importlib
+
+        cfg = self.config
+        sys_ = load_system(cfg.system)
+        p = sys_.parameter_vector(cfg.params)
+        nq = sys_.nq
+        y = np.zeros((len(self.t), sys_.n_state))
+        sides = {"computational": "C", "physical": "P"}
+        for role, side in sides.items():
+            if role not in self.states:
+                continue
+            mod = importlib.import_module(f"hybridlab.mechanics.generated.node_{sys_.name}_{side}")
+            idx = np.array(mod.SYSTEM_INDEX, dtype=int)
+            s = self.states[role]
+            y[:, idx] = s[:, : len(idx)]
+            y[:, nq + idx] = s[:, len(idx) :]
+        if "actuator" in self.states:
+            n = len(sys_.split.cuts)
+            x = self.states["actuator"].reshape(len(self.t), 3, n, 3)  # (time, u_p|w|z, joint, channel)
+            for k in range(n):
+                y[:, 2 * nq + 9 * k : 2 * nq + 9 * k + 9] = x[:, :, k, :].reshape(len(self.t), 9)
+        observed = np.empty((len(self.t), len(sys_.observables)))
+        for i, ti in enumerate(self.t):
+            sys_.module.observe(ti, y[i], p, False, observed[i])
+        return Solution(sys_, cfg.params, self.t, y, observed, False, self.wall_time, {})
