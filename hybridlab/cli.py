@@ -88,6 +88,49 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--quick", action="store_true", help="coarse grid and short runs (tests, CI)")
     _solver_args(w)
 
+    r = sub.add_parser("run", help="the distributed emulator: every lab role its own zenoh process")
+    r.add_argument("--system", default="HS1", help="RS, HS1, HS2 or HS3 (default HS1)")
+    r.add_argument(
+        "--omega", type=_non_negative("--omega"), default=1.75, help="ground frequency Omega (1.75)"
+    )
+    r.add_argument(
+        "--amplitude", type=_non_negative("--amplitude"), default=0.1, help="ground amplitude A (0.1)"
+    )
+    r.add_argument("--duration", type=_positive("--duration"), default=20.0, help="end time, s (20)")
+    r.add_argument("--dt", type=_positive("--dt"), default=1e-3, help="lockstep step, s (1e-3)")
+    r.add_argument("--dt-out", type=_positive("--dt-out"), default=0.01, help="state sample step, s (0.01)")
+    r.add_argument(
+        "--max-substep",
+        type=_positive("--max-substep"),
+        default=2.5e-4,
+        help="longest RK4 sub-step inside a node's step, s (2.5e-4)",
+    )
+    r.add_argument(
+        "--extrapolation", type=int, default=1, help="order of the measured-force extrapolation (1)"
+    )
+    r.add_argument("--deadline", type=_positive("--deadline"), default=1.0, help="step deadline, s (1)")
+    r.add_argument("--realtime", action="store_true", help="pace steps to the wall clock, report overruns")
+    r.add_argument("--run-id", help="run id (default: SYSTEM-UTCTIME-RANDOM)")
+    r.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="tcp/HOST:PORT",
+        help="use the zenoh router(s) at this endpoint instead of the embedded peer mesh",
+    )
+    r.add_argument("--out", type=Path, default=Path("runs"), help="output directory (runs/)")
+
+    n = sub.add_parser("node", help="one lab role as this process (for other machines, docker-compose)")
+    n.add_argument("role", help="computational, actuator, physical or coordinator")
+    n.add_argument("--config", type=Path, required=True, help="the run's config.json")
+    n.add_argument("--mode", choices=("peer", "client"), default="peer", help="zenoh mode (peer)")
+    n.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
+    n.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="connect endpoint")
+
+    z = sub.add_parser("router", help="a zenoh router as a plain process (Python session in router mode)")
+    z.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
+    z.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="other routers")
+
     d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
     d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
     return ap
@@ -108,6 +151,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             from hybridlab.sweep_command import sweep_command
 
             return sweep_command(args)
+        if args.command in ("run", "node", "router"):
+            from hybridlab import run_command as rc
+
+            if args.command == "node":
+                rc.check_role(args.role)
+            return {"run": rc.run_command, "node": rc.node_command, "router": rc.router_command}[
+                args.command
+            ](args)
         from hybridlab.mechanics.derive import main as derive_main
 
         return derive_main(["--out", str(args.out)] if args.out else [])

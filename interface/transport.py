@@ -13,6 +13,8 @@ Measured on the 2-core target machine (/work/shared/MEASURED.md, peer mode, expl
 - Latency: a ping-pong round trip with a blocking subscriber.recv() is ~160 µs with the default runtime and
   ~33 µs with ZENOH_RUNTIME = LOW_LATENCY_RUNTIME (low_latency_runtime_env, for child processes; the
   variable is read when zenoh starts). A 3-process ring ran ~2,600 steps/s by default and ~5,200 with it.
+  Re-measured by benchmarks/bench_codec.py --transport (2 processes): ~190 vs ~130 µs with idle CPUs,
+  ~42 vs ~34 µs while other work kept the CPUs awake: wake-up latency dominates.
 - subscriber.recv() has no timeout: wake it with a session-local put on a key it subscribes to
   (wake_subscriber). Undeclaring it from another thread while it blocks raises "RuntimeError: Already
   borrowed".

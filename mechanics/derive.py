@@ -286,8 +286,7 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     L.append(f"    K = np.zeros(({n_kkt}, {n_kkt}))\n    r = np.zeros({n_kkt})")
     L += body_code + iface_code
     L.append(
-        f"    solve_in_place(K, r)\n    dy[0:{nq}] = y[{nq}:{2 * nq}]\n"
-        f"    dy[{nq}:{2 * nq}] = r[0:{nq}]"
+        f"    solve_in_place(K, r)\n    dy[0:{nq}] = y[{nq}:{2 * nq}]\n    dy[{nq}:{2 * nq}] = r[0:{nq}]"
     )
     L.append(f"    lam[:] = r[{nq}:{n_kkt}]\n\n")
     L.append("@njit(cache=True)\ndef rhs(t, y, p, out):")
@@ -450,10 +449,14 @@ def node_module(split: Split, side: str, bodies: dict[tuple[str, ...], Body], pa
     L.append("    for r in range(N_COEF):")
     L.append("        v = 0.0\n        d1 = 0.0\n        d2 = 0.0")
     L.append("        for j in range(5, -1, -1):")
-    L.append("            d2 = d2 * s + 2.0 * d1\n            d1 = d1 * s + v\n            v = v * s + coef[r, j]")
+    L.append(
+        "            d2 = d2 * s + 2.0 * d1\n            d1 = d1 * s + v\n            v = v * s + coef[r, j]"
+    )
     L.append(f"        if r < {3 * nf}:")
-    L.append("            a = 9 * (r // 3) + r % 3\n            inp[a] = v\n            inp[a + 3] = d1\n"
-             "            inp[a + 6] = d2")
+    L.append(
+        "            a = 9 * (r // 3) + r % 3\n            inp[a] = v\n            inp[a + 3] = d1\n"
+        "            inp[a + 6] = d2"
+    )
     L.append("        else:")
     L.append(f"            inp[{9 * nf} + r - {3 * nf}] = v\n\n")
     L.append("@njit(cache=True)\ndef advance(t0, dt, m, y, p, coef, madd, lam, cmd):")

@@ -73,11 +73,16 @@ def initial_interface(system: System, y0: np.ndarray, p: np.ndarray) -> dict[str
     nq = system.nq
     for k, cut in enumerate(system.split.cuts):
         side = "upstream" if cut.follower == "downstream" else "downstream"
-        cmd = np.array([obs[names.index(f"{cut.joint}.{side}.{c}")]
-                        for c in ("x", "y", "delta", "x_d", "y_d", "delta_d")])
+        cmd = np.array(
+            [
+                obs[names.index(f"{cut.joint}.{side}.{c}")]
+                for c in ("x", "y", "delta", "x_d", "y_d", "delta_d")
+            ]
+        )
         act = y0[2 * nq + 9 * k : 2 * nq + 9 * k + 9]
-        acc = np.array([pi_smd_acceleration(cmd[i], cmd[3 + i], act[i], act[3 + i], act[6 + i], *a)
-                        for i in range(3)])
+        acc = np.array(
+            [pi_smd_acceleration(cmd[i], cmd[3 + i], act[i], act[3 + i], act[6 + i], *a) for i in range(3)]
+        )
         out[cut.joint] = {"command": cmd, "achieved": np.concatenate([act[:6], acc])}
     return out
 

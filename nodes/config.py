@@ -53,7 +53,9 @@ class RunConfig:
             for name in ("duration", "dt_out"):
                 ratio = getattr(self, name) / self.dt
                 if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-                    problems.append(f"{name} = {getattr(self, name)!r} must be a whole number of dt = {self.dt!r}")
+                    problems.append(
+                        f"{name} = {getattr(self, name)!r} must be a whole number of dt = {self.dt!r}"
+                    )
         if self.extrapolation not in (0, 1, 2) or isinstance(self.extrapolation, bool):
             problems.append(f"extrapolation = {self.extrapolation!r} must be 0, 1 or 2")
         from hybridlab.interface.keys import validate_name

@@ -14,8 +14,9 @@ import numpy as np
 N_COEF = 6
 
 
-def hermite5(u0: np.ndarray, v0: np.ndarray, a0: np.ndarray, u1: np.ndarray, v1: np.ndarray,
-             a1: np.ndarray, h: float) -> np.ndarray:
+def hermite5(
+    u0: np.ndarray, v0: np.ndarray, a0: np.ndarray, u1: np.ndarray, v1: np.ndarray, a1: np.ndarray, h: float
+) -> np.ndarray:
     """Quintic matching value, rate and acceleration at s = 0 and s = h (achieved motion, O(h^6))."""
     d = u1 - (u0 + v0 * h + 0.5 * a0 * h * h)
     dv = v1 - (v0 + a0 * h)
@@ -62,8 +63,9 @@ def extrapolate(history: list[np.ndarray], h: float, order: int) -> np.ndarray:
     return c
 
 
-def taylor_motion(u0: np.ndarray, v0: np.ndarray, a0: np.ndarray, a_prev: np.ndarray | None,
-                  h: float) -> np.ndarray:
+def taylor_motion(
+    u0: np.ndarray, v0: np.ndarray, a0: np.ndarray, a_prev: np.ndarray | None, h: float
+) -> np.ndarray:
     """Motion continued from its value, rate and acceleration at s = 0 (and the jerk from the previous
     acceleration, if known): a driven interface whose actuator steps after the node."""
     c = np.zeros((len(u0), N_COEF))

@@ -116,7 +116,9 @@ class SubstructureNode(StepNode):
         m = self.module
         inp = np.zeros(m.N_INPUT)
         for i, (sig, row) in enumerate(self.follow_src):
-            inp[9 * i : 9 * i + 9] = inputs[sig][row] if sig in inputs else self.start[sig.joints[row]]["achieved"]
+            inp[9 * i : 9 * i + 9] = (
+                inputs[sig][row] if sig in inputs else self.start[sig.joints[row]]["achieved"]
+            )
         for i, (sig, row) in enumerate(self.command_src):
             if sig in inputs:
                 inp[9 * len(m.FOLLOWS) + 3 * i : 9 * len(m.FOLLOWS) + 3 * i + 3] = inputs[sig][row]
@@ -139,7 +141,9 @@ class SubstructureNode(StepNode):
                 coef[3 * i : 3 * i + 3] = poly.taylor_motion(new[:3], new[3:6], new[6:9], prev, dt)
             else:
                 cur = h[-1][row]
-                coef[3 * i : 3 * i + 3] = poly.hermite5(cur[:3], cur[3:6], cur[6:9], new[:3], new[3:6], new[6:9], dt)
+                coef[3 * i : 3 * i + 3] = poly.hermite5(
+                    cur[:3], cur[3:6], cur[6:9], new[:3], new[3:6], new[6:9], dt
+                )
         nf = len(m.FOLLOWS)
         for i, (sig, row) in enumerate(self.command_src):
             r0 = 3 * (nf + i)

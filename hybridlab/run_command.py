@@ -1,0 +1,172 @@
+"""`hybridlab run`, `hybridlab node` and `hybridlab router`: the distributed emulator's entry points."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from hybridlab.errors import AbortError, ConfigError
+from hybridlab.nodes.config import RunConfig, new_run_id
+
+EXIT_ABORTED = 3
+
+
+def config_from_args(args: argparse.Namespace) -> RunConfig:
+    from hybridlab.mechanics.parameters import CraneParameters
+
+    params = CraneParameters().with_excitation(A=args.amplitude, Omega=args.omega)
+    return RunConfig(
+        run_id=args.run_id or new_run_id(args.system),
+        system=args.system,
+        dt=args.dt,
+        duration=args.duration,
+        dt_out=args.dt_out,
+        max_substep=args.max_substep,
+        extrapolation=args.extrapolation,
+        step_deadline=args.deadline,
+        realtime=args.realtime,
+        params=params,
+    )
+
+
+def _zenoh_conf(mode: str, listen: list[str], connect: list[str]):  # type: ignore[no-untyped-def]
+    from hybridlab.interface.transport import zenoh_config
+
+    return zenoh_config(mode=mode, listen=listen, connect=connect)  # type: ignore[arg-type]
+
+
+def node_command(args: argparse.Namespace) -> int:
+    """One lab role as this process (also what `hybridlab run` starts for every role)."""
+    from hybridlab.nodes.inprocess import make_node
+    from hybridlab.nodes.shell import log, run_node
+
+    config = RunConfig.load(args.config)
+    if args.role == "coordinator":
+        from hybridlab.nodes.coordinator import run_coordinator
+
+        traj = run_coordinator(
+            _zenoh_conf(args.mode, args.listen, args.connect), config, peer_mode=args.mode == "peer"
+        )
+        print(f"run {config.run_id}: {config.steps} steps, wall {traj.wall_time:.2f} s", flush=True)
+        return 0
+    node = make_node(config, args.role)
+    try:
+        rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, node)
+    except AbortError as e:
+        log(args.role, f"aborted: {e}")
+        return EXIT_ABORTED
+    log(args.role, f"done: {rep.steps} steps in {rep.wall_time:.3f} s, {rep.overruns} overruns")
+    return 0
+
+
+def router_command(args: argparse.Namespace) -> int:
+    """A zenoh router as a plain process (a Python session in router mode): the multi-machine topology."""
+    import zenoh
+
+    stop = threading.Event()
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.set())
+    with zenoh.open(_zenoh_conf("router", args.listen, args.connect)) as session:
+        print(f"router {session.info.zid()} listening on {', '.join(args.listen)}", flush=True)
+        while not stop.wait(0.2):
+            pass
+    return 0
+
+
+class _Bar:
+    """Progress on stderr: a bar with the time left on a terminal, a line every 10% otherwise."""
+
+    def __init__(self, config: RunConfig) -> None:
+        self.config, self.start, self.tty = config, time.monotonic(), sys.stderr.isatty()
+        self.last_decile = -1
+
+    def __call__(self, step: int, t: float) -> None:
+        frac = step / max(1, self.config.steps)
+        el = time.monotonic() - self.start
+        eta = el * (1 - frac) / frac if frac > 0 else float("nan")
+        if self.tty:
+            bar = "#" * int(30 * frac)
+            print(
+                f"\r[{bar:<30}] t = {t:8.3f} s  {100 * frac:5.1f}%  {eta:6.1f} s left",
+                end="",
+                file=sys.stderr,
+            )
+        elif int(10 * frac) > self.last_decile:
+            self.last_decile = int(10 * frac)
+            print(
+                f"progress: step {step}/{self.config.steps} (t = {t:.3f} s), {eta:.1f} s left",
+                file=sys.stderr,
+            )
+
+    def close(self) -> None:
+        if self.tty:
+            print(file=sys.stderr)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    from hybridlab.nodes.launcher import launch
+
+    config = config_from_args(args)
+    bar = _Bar(config)
+    print(
+        f"run {config.run_id}: {config.system}, Omega = {config.params.excitation.Omega}, "
+        f"{config.steps} steps of dt = {config.dt:g} s, config hash {config.hash()}",
+        flush=True,
+    )
+    try:
+        res = launch(config, args.out, connect=args.connect or None, progress=bar)
+    except AbortError as e:
+        bar.close()
+        print(f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}", file=sys.stderr)
+        return EXIT_ABORTED
+    bar.close()
+    traj = res.trajectory
+    print(summary(config, traj))
+    np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
+    print(f"saved {res.run_dir}")
+    return 0
+
+
+def summary(config: RunConfig, traj: object) -> str:
+    """Steps, wall time, real-time factor, the paper's norms against monolithic RS, and the emulator's
+    difference to the monolithic solution of the same system."""
+    from hybridlab.analysis.monolithic import SolverOptions, simulate
+    from hybridlab.analysis.norms import error_norms
+    from hybridlab.nodes.trajectory import Trajectory
+
+    assert isinstance(traj, Trajectory)
+    sol = traj.solution()
+    opts = SolverOptions(dt_out=config.dt_out)
+    lines = [
+        f"steps            {config.steps}",
+        f"wall time        {traj.wall_time:.3f} s ({config.steps / traj.wall_time:,.0f} steps/s)",
+        f"real-time factor {config.duration / traj.wall_time:.2f}x",
+    ]
+    mono = simulate(config.system, config.params, duration=config.duration, options=opts)
+    a, b = sol.state_vector(), mono.state_vector()
+    diff = float(np.sqrt(np.sum((a - b) ** 2) / np.sum(b**2)))
+    lines.append(f"emulator vs monolithic {config.system}: relative L2 state difference {diff:.3e}")
+    if config.system != "RS":
+        rs = simulate("RS", config.params, duration=config.duration, options=opts)
+        norms = error_norms(rs, sol).final()
+        mono_norms = error_norms(rs, mono).final()
+        lines.append(f"{'error norm':<22}{'distributed':>14}{'monolithic':>14}")
+        for k, v in norms.items():
+            lines.append(f"{k:<22}{v:>14.6g}{mono_norms[k]:>14.6g}")
+    return "\n".join(lines)
+
+
+def check_role(role: str) -> str:
+    roles = ("computational", "actuator", "physical", "coordinator")
+    if role not in roles:
+        raise ConfigError(f"role = {role!r} (expected one of {', '.join(roles)})")
+    return role
+
+
+__all__ = ["Path", "node_command", "router_command", "run_command"]

@@ -1,0 +1,206 @@
+"""The coordinator: run configuration, start barrier, health, stop and abort.
+
+It is not a clock (a per-step tick costs two hops, MEASURED.md): it waits for every role's Hello
+(protocol version, config hash, and in peer mode a direct link to every other node), sends Start,
+then only watches: it collects the nodes' sampled states (progress and the result), notices a node
+whose liveliness token disappears before its Done, relays aborts, and ends when every role is Done.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import zenoh
+
+from hybridlab.errors import AbortError, CodecError, ConfigError
+from hybridlab.interface import codec, keys
+from hybridlab.interface import messages as msg
+from hybridlab.interface.transport import declare_publisher
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.plan import plan_of
+from hybridlab.nodes.trajectory import Trajectory
+
+ROLE = "coordinator"
+LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
+Progress = Callable[[int, float], None]
+
+
+@dataclass
+class _Board:
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    hellos: dict[str, msg.Hello] = field(default_factory=dict)
+    done: dict[str, msg.Done] = field(default_factory=dict)
+    states: dict[str, dict[int, np.ndarray]] = field(default_factory=dict)
+    alive: set[str] = field(default_factory=set)
+    abort: AbortError | None = None
+    last_step: dict[str, int] = field(default_factory=dict)
+    changed: threading.Event = field(default_factory=threading.Event)
+    lost: dict[str, float] = field(default_factory=dict)
+
+    def fail(self, e: AbortError) -> None:
+        with self.lock:
+            if self.abort is None:
+                self.abort = e
+        self.changed.set()
+
+
+def run_coordinator(
+    conf: zenoh.Config,
+    config: RunConfig,
+    *,
+    peer_mode: bool = True,
+    progress: Progress | None = None,
+    external: Callable[[], AbortError | None] | None = None,
+) -> Trajectory:
+    """Coordinate one run; returns the sampled trajectory or raises AbortError naming node and step.
+
+    `external` is polled for a failure noticed outside zenoh (the launcher's view of its children).
+    """
+    run, roles = config.run_id, plan_of(config.system).roles
+    board = _Board(states={r: {} for r in roles})
+    with zenoh.open(conf) as session:
+
+        def on_control(sample: zenoh.Sample) -> None:
+            try:
+                parsed = keys.parse(str(sample.key_expr))
+                m = codec.decode(parsed.kind or "", sample.payload.to_bytes())
+            except (CodecError, ConfigError):
+                return
+            if isinstance(m, msg.Hello) and m.role in roles:
+                problem = None
+                if m.protocol_version != msg.PROTOCOL_VERSION:
+                    problem = f"protocol version {m.protocol_version}, expected {msg.PROTOCOL_VERSION}"
+                elif m.config_hash != config.hash():
+                    problem = f"config hash {m.config_hash} differs from the run's {config.hash()}"
+                if problem:
+                    board.fail(AbortError(m.role, 0, problem))
+                with board.lock:
+                    board.hellos[m.role] = m
+            elif isinstance(m, msg.Abort):
+                board.fail(AbortError(m.node, m.step, m.reason))
+            elif isinstance(m, msg.Done):
+                with board.lock:
+                    board.done[m.role] = m
+            board.changed.set()
+
+        def on_state(sample: zenoh.Sample) -> None:
+            try:
+                m = codec.decode("state", sample.payload.to_bytes())
+            except CodecError:
+                return
+            if isinstance(m, msg.NodeState) and m.role in board.states:
+                with board.lock:
+                    board.states[m.role][m.step] = np.asarray(m.values)
+                    board.last_step[m.role] = m.step
+                board.changed.set()
+
+        def on_alive(sample: zenoh.Sample) -> None:
+            role = str(sample.key_expr).rsplit("/", 1)[-1]
+            if sample.kind == zenoh.SampleKind.PUT:
+                board.alive.add(role)
+            elif role in roles:
+                board.lost[role] = time.monotonic()
+                board.changed.set()
+
+        subs = [
+            session.declare_subscriber(keys.control_all(run), on_control),
+            session.declare_subscriber(f"hybridlab/{run}/state/*", on_state),
+            session.liveliness().declare_subscriber(keys.alive_all(run), on_alive, history=True),
+        ]
+        token = session.liveliness().declare_token(keys.alive(run, ROLE))
+        start_pub = declare_publisher(session, keys.control(run, "start"))
+        abort_pub = declare_publisher(session, keys.control(run, "abort", ROLE))
+        try:
+            _barrier(session, config, roles, board, peer_mode, external)
+            start_pub.put(codec.encode(msg.Start(run_id=run, config_hash=config.hash(), roles=roles)))
+            started = time.perf_counter()
+            _watch(config, roles, board, progress, external)
+            wall = time.perf_counter() - started
+        except AbortError as e:
+            abort_pub.put(codec.encode(msg.Abort(run, e.step, config.t(e.step), ROLE, e.node, e.reason)))
+            time.sleep(0.05)  # let the abort reach every node before this session closes
+            raise
+        finally:
+            token.undeclare()
+            for s in subs:
+                s.undeclare()
+    every = config.state_every
+    n = config.steps // every + 1
+    states = {}
+    for r in roles:
+        got = board.states[r]
+        missing = [k for k in range(0, n * every, every) if k not in got]
+        if missing:
+            raise AbortError(r, missing[0], f"{len(missing)} state samples never arrived")
+        states[r] = np.array([got[k] for k in range(0, n * every, every)])
+    return Trajectory(config, np.arange(n) * config.dt_out, states, wall)
+
+
+def _check_external(board: _Board, external: Callable[[], AbortError | None] | None) -> None:
+    if external is not None:
+        e = external()
+        if e is not None:
+            board.fail(e)
+    if board.abort is not None:
+        raise board.abort
+
+
+def _barrier(
+    session: zenoh.Session,
+    config: RunConfig,
+    roles: tuple[str, ...],
+    board: _Board,
+    peer_mode: bool,
+    external: Callable[[], AbortError | None] | None,
+) -> None:
+    deadline = time.monotonic() + config.startup_timeout
+    me = str(session.info.zid())
+    while True:
+        _check_external(board, external)
+        with board.lock:
+            hellos = dict(board.hellos)
+        if len(hellos) == len(roles):
+            zids = {h.zid for h in hellos.values()} | {me}
+            linked = (not peer_mode) or all(zids - {h.zid} <= set(h.peers) for h in hellos.values())
+            if linked:
+                return
+        if time.monotonic() > deadline:
+            absent = [r for r in roles if r not in hellos] or [r for r in roles if r in hellos]
+            what = "never said hello" if len(hellos) < len(roles) else "not linked to every other node"
+            raise AbortError(absent[0], 0, f"{what} within {config.startup_timeout:g} s")
+        board.changed.wait(0.05)
+        board.changed.clear()
+
+
+def _watch(
+    config: RunConfig,
+    roles: tuple[str, ...],
+    board: _Board,
+    progress: Progress | None,
+    external: Callable[[], AbortError | None] | None,
+) -> None:
+    quiet = max(5.0, 5 * config.step_deadline)  # no news from any node for this long: abort
+    last_news, last_seen = time.monotonic(), -1
+    while True:
+        _check_external(board, external)
+        with board.lock:
+            if len(board.done) == len(roles):
+                return
+            for r, when in board.lost.items():
+                if r not in board.done and time.monotonic() - when > LOST_GRACE:
+                    raise AbortError(r, board.last_step.get(r, 0), "process lost (liveliness token gone)")
+            step = min(board.last_step.get(r, 0) for r in roles)
+        if step != last_seen:
+            last_seen, last_news = step, time.monotonic()
+            if progress is not None:
+                progress(step, config.t(step))
+        elif time.monotonic() - last_news > quiet and not board.done:
+            raise AbortError(
+                min(roles, key=lambda r: board.last_step.get(r, 0)), step, f"no progress for {quiet:g} s"
+            )
+        board.changed.wait(0.05)
+        board.changed.clear()

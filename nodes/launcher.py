@@ -1,0 +1,126 @@
+"""`hybridlab run`: every lab role as its own OS process on loopback, the coordinator in this one.
+
+The embedded default: zenoh in peer mode, multicast and gossip scouting off, every process listening
+on its own free loopback port and connecting to all the others (a full mesh, no router). With
+`connect`, every process is instead a client of the zenoh router(s) given. Children run in their own
+process groups and are ended by their group id, never by name; nothing is left running.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from hybridlab.errors import AbortError
+from hybridlab.interface.transport import free_tcp_endpoint, low_latency_runtime_env, zenoh_config
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.coordinator import Progress, run_coordinator
+from hybridlab.nodes.plan import plan_of
+from hybridlab.nodes.trajectory import Trajectory
+
+EXIT_GRACE = 3.0  # s a child may take to exit after the run ended or aborted
+
+
+@dataclass(frozen=True)
+class LaunchResult:
+    trajectory: Trajectory
+    run_dir: Path
+    exit_codes: dict[str, int]
+
+
+def node_command(
+    role: str, config_path: Path, *, listen: list[str], connect: list[str], mode: str
+) -> list[str]:
+    cmd = [sys.executable, "-m", "hybridlab.cli", "node", role, "--config", str(config_path), "--mode", mode]
+    for e in listen:
+        cmd += ["--listen", e]
+    for e in connect:
+        cmd += ["--connect", e]
+    return cmd
+
+
+def launch(
+    config: RunConfig, out: Path, *, connect: list[str] | None = None, progress: Progress | None = None
+) -> LaunchResult:
+    """Start every role of `config` as a process, coordinate the run, and end every process."""
+    run_dir = out / config.run_id
+    config_path = run_dir / "config.json"
+    config.save(config_path)
+    roles = plan_of(config.system).roles
+    if connect:
+        mode = "client"
+        endpoints = {r: ([], list(connect)) for r in roles}
+        coord_conf = zenoh_config(mode="client", connect=connect)
+    else:
+        mode = "peer"
+        listen = {r: free_tcp_endpoint() for r in (*roles, "coordinator")}
+        endpoints = {r: ([listen[r]], [listen[o] for o in listen if o != r]) for r in roles}
+        coord_conf = zenoh_config(
+            mode="peer", listen=[listen["coordinator"]], connect=[listen[o] for o in roles]
+        )
+    env = os.environ | low_latency_runtime_env()
+    children: dict[str, subprocess.Popen[bytes]] = {}
+    logs = {}
+    try:
+        for r in roles:
+            lst, con = endpoints[r]
+            logs[r] = open(run_dir / f"{r}.log", "wb")  # noqa: SIM115 - closed in finally
+            children[r] = subprocess.Popen(
+                node_command(r, config_path, listen=lst, connect=con, mode=mode),
+                stdin=subprocess.DEVNULL,
+                stdout=logs[r],
+                stderr=subprocess.STDOUT,
+                env=env,
+                start_new_session=True,
+            )
+
+        def external() -> AbortError | None:
+            for r, p in children.items():
+                code = p.poll()
+                if code is not None and code != 0:
+                    return AbortError(
+                        r, 0, f"process exited with status {code}: {_last_line(run_dir / f'{r}.log')}"
+                    )
+            return None
+
+        trajectory = run_coordinator(
+            coord_conf, config, peer_mode=not connect, progress=progress, external=external
+        )
+        codes = _reap(children)
+        failed = {r: c for r, c in codes.items() if c != 0}
+        if failed:
+            r, c = next(iter(failed.items()))
+            raise AbortError(r, config.steps, f"exited with status {c}: {_last_line(run_dir / f'{r}.log')}")
+        return LaunchResult(trajectory, run_dir, codes)
+    finally:
+        _reap(children)
+        for f in logs.values():
+            f.close()
+
+
+def _reap(children: dict[str, subprocess.Popen[bytes]]) -> dict[str, int]:
+    """Wait up to EXIT_GRACE for every child, then SIGKILL the process groups still there."""
+    deadline = time.monotonic() + EXIT_GRACE
+    codes: dict[str, int] = {}
+    for r, p in children.items():
+        try:
+            codes[r] = p.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(p.pid, signal.SIGKILL)
+            codes[r] = p.wait(5.0)
+    return codes
+
+
+def _last_line(path: Path) -> str:
+    try:
+        lines = [ln for ln in path.read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    return lines[-1] if lines else ""

@@ -1,0 +1,298 @@
+"""The thin process shell around a step node: zenoh session, handshake, lockstep clock, deadlines,
+liveliness, abort. All physics is in the step node; all bytes are made in `hybridlab.interface.codec`.
+
+Lockstep (DESIGN.md): the data flow is the clock. A node computes step k+1 only when it holds every
+input of step k (`hybridlab.nodes.plan`). Each input stream's step index must advance by exactly one:
+a gap is a lost message, a repeat or a step back is a duplicate or reordering, and both abort the run.
+Nothing waits forever: a watchdog thread wakes the blocked receive on the step deadline, on an abort
+message and on the loss of another node's liveliness token, and the run then ends with AbortError
+naming the node and the step.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from hybridlab.errors import AbortError, CodecError, ConfigError
+from hybridlab.interface import codec, keys
+from hybridlab.interface import messages as msg
+from hybridlab.interface.transport import declare_publisher, is_matching, wake_subscriber
+from hybridlab.nodes.base import Rows, StepNode
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.plan import Signal
+
+SIGNAL_TYPES: dict[str, Any] = {
+    "command": msg.Command,
+    "achieved": msg.Achieved,
+    "measured_force": msg.MeasuredForce,
+}
+HELLO_PERIOD = 0.1  # s between Hello repeats until Start
+# A finished node's token may vanish before its Done arrives (different paths): wait this long for it.
+LOST_GRACE = 0.3
+
+
+@dataclass(frozen=True)
+class NodeReport:
+    role: str
+    steps: int
+    wall_time: float
+    overruns: int
+
+
+class _Watch:
+    """Shared between the zenoh callbacks, the watchdog thread and the stepping thread."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.abort: AbortError | None = None
+        self.start: msg.Start | None = None
+        self.alive: set[str] = set()
+        self.progress = time.monotonic()
+        self.deadline = float("inf")
+        self.waiting_for = ""
+        self.step = 0
+        self.done = False
+        self.start_wait = threading.Event()
+        self.finished: set[str] = set()  # roles whose Done arrived
+        self.lost: dict[str, float] = {}  # role -> when its liveliness token went
+
+    def fail(self, node: str, step: int, reason: str) -> None:
+        with self.lock:
+            if self.abort is None:
+                self.abort = AbortError(node, step, reason)
+
+
+def log(role: str, text: str) -> None:
+    print(f"[{role}] {text}", file=sys.stderr, flush=True)
+
+
+def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeReport:
+    """Run `node` for the whole of `config` on a zenoh session opened with `conf`."""
+    role, run = node.role, config.run_id
+    watch = _Watch()
+    inputs = {(s.producer, s.kind): s for s in node.inputs}
+    expected_peers = set(node.plan.roles) | {"coordinator"}
+    with zenoh.open(conf) as session:
+        wake_key = keys.signal(run, "watchdog", role, "command")
+        inbox = session.declare_subscriber(keys.inputs_of(run, role))
+
+        def on_control(sample: zenoh.Sample) -> None:
+            try:
+                parsed = keys.parse(str(sample.key_expr))
+                m = codec.decode(parsed.kind or "", sample.payload.to_bytes())
+            except (CodecError, ConfigError) as e:
+                log(role, f"ignored a bad control message on {sample.key_expr}: {e}")
+                return
+            if isinstance(m, msg.Start):
+                if m.config_hash != config.hash():
+                    watch.fail(
+                        "coordinator", 0, f"config hash {m.config_hash} differs from {role}'s {config.hash()}"
+                    )
+                watch.start = m
+                watch.start_wait.set()
+            elif isinstance(m, msg.Done):
+                watch.finished.add(m.role)
+                return
+            elif isinstance(m, msg.Abort) and m.reporter != role:
+                watch.fail(m.node, m.step, m.reason)
+                watch.start_wait.set()
+            else:
+                return
+            wake_subscriber(session, wake_key)
+
+        def on_alive(sample: zenoh.Sample) -> None:
+            other = str(sample.key_expr).rsplit("/", 1)[-1]
+            if sample.kind == zenoh.SampleKind.PUT:
+                watch.alive.add(other)
+            elif other in watch.alive and other in expected_peers:
+                watch.alive.discard(other)
+                watch.lost[other] = time.monotonic()  # judged by the watchdog after LOST_GRACE
+
+        ctl = session.declare_subscriber(keys.control_all(run), on_control)
+        live = session.liveliness().declare_subscriber(keys.alive_all(run), on_alive, history=True)
+        token = session.liveliness().declare_token(keys.alive(run, role))
+        pubs = {
+            s: declare_publisher(session, keys.signal(run, s.producer, s.consumer, s.kind))
+            for s in node.outputs
+        }
+        state_pub = declare_publisher(session, keys.state(run, role))
+        ctl_pub = {
+            v: declare_publisher(session, keys.control(run, v, role)) for v in ("hello", "abort", "done")
+        }
+
+        stop = threading.Event()
+
+        def watchdog() -> None:
+            while not stop.wait(0.02):
+                for other, when in list(watch.lost.items()):
+                    if (
+                        other not in watch.finished
+                        and not watch.done
+                        and time.monotonic() - when > LOST_GRACE
+                    ):
+                        watch.fail(other, watch.step, "process lost (liveliness token gone)")
+                        wake_subscriber(session, wake_key)
+                if watch.abort is None and time.monotonic() - watch.progress > watch.deadline:
+                    watch.fail(
+                        watch.waiting_for or role,
+                        watch.step,
+                        f"no input within {watch.deadline:g} s (stalled)",
+                    )
+                    if watch.abort is not None and watch.abort.node != role:
+                        ctl_pub["abort"].put(
+                            codec.encode(
+                                msg.Abort(
+                                    run,
+                                    watch.step,
+                                    config.t(watch.step),
+                                    role,
+                                    watch.abort.node,
+                                    watch.abort.reason,
+                                )
+                            )
+                        )
+                    wake_subscriber(session, wake_key)
+
+        dog = threading.Thread(target=watchdog, name=f"{role}-watchdog", daemon=True)
+        dog.start()
+        try:
+            report = _lockstep(
+                session, config, node, watch, inbox, inputs, pubs, state_pub, ctl_pub, wake_key
+            )
+        except AbortError as e:
+            if e.node == role or e.reason.startswith("no input"):
+                with contextlib.suppress(zenoh.ZError):
+                    ctl_pub["abort"].put(
+                        codec.encode(msg.Abort(run, e.step, config.t(e.step), role, e.node, e.reason))
+                    )
+            raise
+        finally:
+            watch.done = True
+            stop.set()
+            dog.join(1.0)
+            for obj in (token, live, ctl, inbox):
+                obj.undeclare()
+    return report
+
+
+def _lockstep(
+    session: zenoh.Session,
+    config: RunConfig,
+    node: StepNode,
+    watch: _Watch,
+    inbox: Any,
+    inputs: dict[tuple[str, str], Signal],
+    pubs: dict[Signal, Any],
+    state_pub: Any,
+    ctl_pub: dict[str, Any],
+    wake_key: str,
+) -> NodeReport:
+    role, run = node.role, config.run_id
+    # Handshake: Hello (repeated) until the coordinator's Start.
+    watch.deadline = config.startup_timeout
+    watch.waiting_for = "coordinator"
+    ready_by = time.monotonic() + config.startup_timeout
+    for s, pub in pubs.items():  # a put reaches only subscribers its publisher already knows
+        while not is_matching(pub):
+            if watch.abort is not None:
+                raise watch.abort
+            if time.monotonic() > ready_by:
+                raise AbortError(
+                    s.consumer, 0, f"never subscribed to {s.kind} within {config.startup_timeout:g} s"
+                )
+            time.sleep(0.002)
+    zid = str(session.info.zid())
+    while watch.start is None:
+        if watch.abort is not None:
+            raise watch.abort
+        hello = msg.Hello(
+            run_id=run,
+            role=role,
+            protocol_version=msg.PROTOCOL_VERSION,
+            config_hash=config.hash(),
+            pid=os.getpid(),
+            zid=zid,
+            peers=tuple(str(z) for z in session.info.peers_zid()),
+            state_names=node.state_names,
+        )
+        ctl_pub["hello"].put(codec.encode(hello))
+        watch.start_wait.wait(HELLO_PERIOD)
+        while inbox.try_recv() is not None:  # nothing may arrive before Start but a wake-up
+            pass
+    if watch.abort is not None:
+        raise watch.abort
+    watch.deadline = config.step_deadline
+    watch.progress = time.monotonic()
+    pending: dict[Signal, dict[int, np.ndarray]] = {s: {} for s in node.inputs}
+    next_index: dict[Signal, int] = {s: 0 for s in node.inputs}
+
+    def receive(needed: dict[Signal, int]) -> Rows:
+        while True:
+            missing = [s for s, i in needed.items() if i not in pending[s]]
+            if not missing:
+                return {s: pending[s].pop(i) for s, i in needed.items()}
+            watch.waiting_for = missing[0].producer
+            sample = inbox.recv()
+            if watch.abort is not None:
+                raise watch.abort
+            parsed = keys.parse(str(sample.key_expr))
+            if parsed.producer == "watchdog":
+                continue
+            sig = inputs.get((parsed.producer or "", parsed.kind or ""))
+            if sig is None:
+                raise AbortError(role, watch.step, f"unexpected message on {sample.key_expr}")
+            try:
+                m = codec.decode(sig.kind, sample.payload.to_bytes())
+            except CodecError as e:
+                raise AbortError(role, watch.step, f"bad message from {sig.producer}: {e}") from None
+            if m.run_id != run:
+                raise AbortError(role, watch.step, f"message of run {m.run_id!r} on run {run!r}")
+            if m.step != next_index[sig]:
+                what = "lost" if m.step > next_index[sig] else "duplicated or reordered"
+                raise AbortError(
+                    sig.producer,
+                    watch.step,
+                    f"{sig.kind} step {m.step} received, {next_index[sig]} expected ({what})",
+                )
+            next_index[sig] += 1
+            pending[sig][m.step] = np.asarray(m.values)
+            watch.progress = time.monotonic()
+
+    def publish(k: int, rows: Rows) -> None:
+        t = config.t(k)
+        for s, v in rows.items():
+            pubs[s].put(codec.encode(SIGNAL_TYPES[s.kind](run, k, t, s.joints, v)))
+        if k % config.state_every == 0:
+            state_pub.put(codec.encode(msg.NodeState(run, k, t, role, node.state())))
+
+    start = time.perf_counter()
+    same = [s for s in node.inputs if not s.lagged]
+    publish(0, node.initial(receive({s: 0 for s in same})))
+    overruns = 0
+    for k in range(config.steps):
+        watch.step = k
+        rows_in = receive({s: (k if s.lagged else k + 1) for s in node.inputs})
+        watch.progress = time.monotonic()
+        rows = node.step(k, rows_in)
+        if config.realtime and role == node.plan.roles[0]:
+            lag = start + (k + 1) * config.dt - time.perf_counter()
+            if lag > 0:
+                time.sleep(lag)
+            else:
+                overruns += 1
+        publish(k + 1, rows)
+    wall = time.perf_counter() - start
+    watch.done = True
+    ctl_pub["done"].put(
+        codec.encode(msg.Done(run, config.steps, config.t(config.steps), role, wall, overruns))
+    )
+    return NodeReport(role, config.steps, wall, overruns)
