@@ -9,6 +9,7 @@ process groups and are ended by their group id, never by name; nothing is left r
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -79,6 +80,8 @@ def launch(
                 env=env,
                 start_new_session=True,
             )
+
+        (run_dir / "pids.json").write_text(json.dumps({r: p.pid for r, p in children.items()}) + "\n")
 
         def external() -> AbortError | None:
             for r, p in children.items():

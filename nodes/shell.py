@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from hybridlab.errors import AbortError, CodecError, ConfigError
+from hybridlab.errors import AbortError, CodecError, ConfigError, RunError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher, is_matching, wake_subscriber
@@ -62,6 +62,7 @@ class _Watch:
         self.step = 0
         self.done = False
         self.start_wait = threading.Event()
+        self.relayed = False  # the abort came from another node's Abort message
         self.finished: set[str] = set()  # roles whose Done arrived
         self.lost: dict[str, float] = {}  # role -> when its liveliness token went
 
@@ -103,6 +104,7 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
                 watch.finished.add(m.role)
                 return
             elif isinstance(m, msg.Abort) and m.reporter != role:
+                watch.relayed = watch.abort is None
                 watch.fail(m.node, m.step, m.reason)
                 watch.start_wait.set()
             else:
@@ -169,7 +171,7 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
                 session, config, node, watch, inbox, inputs, pubs, state_pub, ctl_pub, wake_key
             )
         except AbortError as e:
-            if e.node == role or e.reason.startswith("no input"):
+            if not watch.relayed:  # this node noticed it: tell every other node and the coordinator
                 with contextlib.suppress(zenoh.ZError):
                     ctl_pub["abort"].put(
                         codec.encode(msg.Abort(run, e.step, config.t(e.step), role, e.node, e.reason))
@@ -282,7 +284,10 @@ def _lockstep(
         watch.step = k
         rows_in = receive({s: (k if s.lagged else k + 1) for s in node.inputs})
         watch.progress = time.monotonic()
-        rows = node.step(k, rows_in)
+        try:
+            rows = node.step(k, rows_in)
+        except RunError as e:  # e.g. a diverged state: the whole run stops, this node named
+            raise AbortError(role, k, str(e)) from None
         if config.realtime and role == node.plan.roles[0]:
             lag = start + (k + 1) * config.dt - time.perf_counter()
             if lag > 0:

@@ -1,0 +1,97 @@
+"""Real node processes over real zenoh on loopback: the distributed run reproduces the in-process
+lockstep run bit for bit, and a killed node ends the whole run quickly, naming the node."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.inprocess import run_inprocess
+from hybridlab.nodes.launcher import launch
+
+
+@pytest.mark.parametrize("system", ["HS1", "RS", "HS3"])
+def test_distributed_run_equals_the_inprocess_lockstep_run_bit_for_bit(system: str, tmp_path: Path) -> None:
+    cfg = RunConfig(run_id=f"bits-{system}-{os.getpid()}", system=system, duration=0.05, dt_out=0.01)
+    res = launch(cfg, tmp_path)
+    ref = run_inprocess(cfg)
+    assert set(res.exit_codes.values()) == {0}
+    assert set(res.trajectory.states) == set(ref.states)
+    for role, states in ref.states.items():
+        assert np.array_equal(res.trajectory.states[role], states), role
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie is gone for our purposes once reaped by its parent (the launcher)
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize("victim", ["physical", "actuator", "computational"])
+def test_killing_a_node_aborts_the_run_naming_it_and_leaves_nothing(victim: str, tmp_path: Path) -> None:
+    run_id = f"kill-{victim}-{os.getpid()}"
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybridlab.cli",
+        "run",
+        "--system",
+        "HS1",
+        "--duration",
+        "60",
+        "--run-id",
+        run_id,
+        "--out",
+        str(tmp_path),
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True
+    )
+    pids_file = tmp_path / run_id / "pids.json"
+    pids: dict[str, int] = {}
+    try:
+        deadline = time.monotonic() + 60
+        while not pids and time.monotonic() < deadline:
+            if pids_file.exists():
+                pids = json.loads(pids_file.read_text() or "{}")
+            time.sleep(0.05)
+        assert pids, "the launcher never started its nodes"
+        # wait until the run is stepping (the state samples reach the log of progress)
+        log = tmp_path / run_id / "computational.log"
+        time.sleep(0.5)
+        while time.monotonic() < deadline and proc.poll() is None:
+            if (tmp_path / run_id / "config.json").exists() and log.exists():
+                break
+            time.sleep(0.05)
+        time.sleep(1.0)
+        os.kill(pids[victim], signal.SIGKILL)
+        killed = time.monotonic()
+        out, err = proc.communicate(timeout=30)
+        elapsed = time.monotonic() - killed
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+        for pid in pids.values():
+            if _alive(pid):
+                os.killpg(pid, signal.SIGKILL)
+    assert proc.returncode == 3, (out, err)
+    assert "aborted" in err and victim in err.splitlines()[-1], err
+    assert elapsed < 10.0  # about a second on an idle machine; the bound only guards against a hang
+    assert not [r for r, pid in pids.items() if _alive(pid)]

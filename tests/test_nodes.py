@@ -1,0 +1,109 @@
+"""The lab roles as pure step functions: interface polynomials, the dataflow plan, the run
+configuration, and the partitioned (lockstep) scheme against the monolithic solver."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hybridlab.analysis.monolithic import SolverOptions, simulate
+from hybridlab.errors import ConfigError
+from hybridlab.nodes import inputs as poly
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.inprocess import run_inprocess
+from hybridlab.nodes.plan import plan_of
+
+
+def test_hermite_polynomials_match_both_ends() -> None:
+    rng = np.random.default_rng(1)
+    u0, v0, a0, u1, v1, a1 = rng.normal(size=(6, 3))
+    h = 1e-3
+    c5 = poly.hermite5(u0, v0, a0, u1, v1, a1, h)
+    for d, (x0, x1) in enumerate(((u0, u1), (v0, v1), (a0, a1))):
+        np.testing.assert_allclose(poly.value(c5, 0.0, d), x0, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(poly.value(c5, h, d), x1, rtol=1e-7, atol=1e-7)
+    c3 = poly.hermite3(u0, v0, u1, v1, h)
+    np.testing.assert_allclose(poly.value(c3, h), u1, rtol=1e-10)
+    np.testing.assert_allclose(poly.value(c3, h, 1), v1, rtol=1e-9)
+
+
+@pytest.mark.parametrize("order", [0, 1, 2])
+def test_extrapolation_is_exact_for_polynomials_of_its_order(order: int) -> None:
+    h = 0.01
+    coef = np.array([0.3, -1.2, 2.5][: order + 1])
+
+    def f(t: float) -> np.ndarray:
+        return np.array([sum(c * t**j for j, c in enumerate(coef))])
+
+    history = [f(-2 * h), f(-h), f(0.0)]
+    c = poly.extrapolate(history, h, order)
+    np.testing.assert_allclose(poly.value(c, h), f(h), rtol=1e-12)
+    # with one sample only (the first step of a run), the order drops to 0
+    np.testing.assert_allclose(poly.value(poly.extrapolate([f(0.0)], h, order), h), f(0.0))
+
+
+def test_plans_of_every_system() -> None:
+    assert plan_of("RS").roles == ("computational",) and plan_of("RS").signals == ()
+    hs1 = plan_of("HS1")
+    assert [(s.producer, s.consumer, s.kind, s.lagged) for s in hs1.signals] == [
+        ("computational", "actuator", "command", False),
+        ("actuator", "physical", "achieved", False),
+        ("physical", "computational", "measured_force", True),
+    ]
+    hs3 = plan_of("HS3")
+    channels = sum(3 * len(s.joints) for s in hs3.signals if s.kind == "achieved")
+    assert channels == 6  # two interfaces, six actuator channels
+    assert {s.joints for s in hs3.outputs("physical") if s.kind == "command"} == {("boom",)}
+
+
+def test_config_lists_every_problem_and_round_trips(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(ConfigError) as e:
+        RunConfig(run_id="bad/id", system="HS9", dt=-1.0, extrapolation=5)
+    text = str(e.value)
+    for needle in ("HS9", "dt = -1.0", "extrapolation = 5", "bad/id"):
+        assert needle in text
+    cfg = RunConfig(run_id="r1", system="HS2", duration=1.0)
+    path = tmp_path / "c.json"
+    cfg.save(path)
+    assert RunConfig.load(path) == cfg and RunConfig.load(path).hash() == cfg.hash()
+    data = json.loads(path.read_text())
+    data["params"]["inertias"]["m_m"] = -1.0
+    data["bogus"] = 1
+    path.write_text(json.dumps(data))
+    with pytest.raises(ConfigError) as e:
+        RunConfig.load(path)
+    assert "bogus" in str(e.value) and "m_m" in str(e.value)
+    assert cfg.with_changes(params=cfg.params.with_excitation(Omega=2.0)).hash() != cfg.hash()
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.sqrt(np.sum((a - b) ** 2) / np.sum(b**2)))
+
+
+def _difference(system: str, dt: float, duration: float) -> float:
+    cfg = RunConfig(run_id="t", system=system, dt=dt, duration=duration, dt_out=0.02)
+    cfg = cfg.with_changes(params=cfg.params.with_excitation(Omega=1.0))
+    sol = run_inprocess(cfg).solution()
+    mono = simulate(system, cfg.params, duration=duration, options=SolverOptions(1e-10, 1e-12, 0.02))
+    return _rel(sol.state_vector(), mono.state_vector())
+
+
+@pytest.mark.parametrize("system", ["HS1", "HS2"])
+def test_lockstep_scheme_converges_at_second_order_to_the_monolithic_solution(system: str) -> None:
+    coarse, fine = _difference(system, 2e-3, 2.0), _difference(system, 1e-3, 2.0)
+    order = np.log2(coarse / fine)
+    assert fine < 1e-4
+    assert order > 1.6, (coarse, fine)
+
+
+def test_reference_system_as_one_node_matches_the_monolithic_solver() -> None:
+    assert _difference("RS", 1e-3, 2.0) < 1e-6
+
+
+def test_inprocess_runs_are_deterministic() -> None:
+    cfg = RunConfig(run_id="t", system="HS1", duration=0.2)
+    a, b = run_inprocess(cfg), run_inprocess(cfg)
+    for r in a.states:
+        assert np.array_equal(a.states[r], b.states[r])
