@@ -144,7 +144,7 @@ def _check_external(board: _Board, external: Callable[[], AbortError | None] | N
     if external is not None:
         e = external()
         if e is not None:
-            board.fail(e)
+            board.fail(AbortError(e.node, board.last_step.get(e.node, e.step), e.reason))
     if board.abort is not None:
         raise board.abort
 

@@ -88,7 +88,7 @@ def launch(
                 code = p.poll()
                 if code is not None and code != 0:
                     return AbortError(
-                        r, 0, f"process exited with status {code}: {_last_line(run_dir / f'{r}.log')}"
+                        r, 0, f"process {_status(code)}: {_last_line(run_dir / f'{r}.log')}".rstrip(": ")
                     )
             return None
 
@@ -99,7 +99,9 @@ def launch(
         failed = {r: c for r, c in codes.items() if c != 0}
         if failed:
             r, c = next(iter(failed.items()))
-            raise AbortError(r, config.steps, f"exited with status {c}: {_last_line(run_dir / f'{r}.log')}")
+            raise AbortError(
+                r, config.steps, f"process {_status(c)}: {_last_line(run_dir / f'{r}.log')}".rstrip(": ")
+            )
         return LaunchResult(trajectory, run_dir, codes)
     finally:
         _reap(children)
@@ -119,6 +121,15 @@ def _reap(children: dict[str, subprocess.Popen[bytes]]) -> dict[str, int]:
                 os.killpg(p.pid, signal.SIGKILL)
             codes[r] = p.wait(5.0)
     return codes
+
+
+def _status(code: int) -> str:
+    if code < 0:
+        try:
+            return f"killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"killed by signal {-code}"
+    return f"exited with status {code}"
 
 
 def _last_line(path: Path) -> str:
