@@ -11,9 +11,9 @@ $(BIN)/hybridlab: pyproject.toml
 	$(BIN)/pip install --quiet -e '.[dev]'
 	touch $@
 
-# The main job: HS1 at Omega = 1.75 against the reference system, with the paper's error norms.
+# The main job: HS1 distributed (every lab role its own zenoh process) against the monolithic RS and HS1.
 run: $(BIN)/hybridlab
-	$(BIN)/hybridlab simulate --system HS1 --omega 1.75 --duration 200
+	$(BIN)/hybridlab run --system HS1 --omega 1.75 --duration 20 --dt 1e-3 --out runs/
 
 test: $(BIN)/hybridlab
 	$(BIN)/ruff check .

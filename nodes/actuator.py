@@ -35,6 +35,8 @@ class ActuatorNode(StepNode):
             for r, j in enumerate(s.joints):
                 self.source[j] = (s, r)
         self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
+        # compile (or load from numba's cache) before the run, not during its first step
+        advance(config.dt, 1, self.x.copy(), np.zeros((3 * n, poly.N_COEF)), self.gains, self.acc.copy())
 
     @property
     def state_names(self) -> tuple[str, ...]:

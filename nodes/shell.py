@@ -235,6 +235,7 @@ def _lockstep(
     watch.deadline = config.step_deadline
     watch.progress = time.monotonic()
     pending: dict[Signal, dict[int, np.ndarray]] = {s: {} for s in node.inputs}
+    by_key = {keys.signal(run, s.producer, s.consumer, s.kind): s for s in node.inputs}
     next_index: dict[Signal, int] = {s: 0 for s in node.inputs}
 
     def receive(needed: dict[Signal, int]) -> Rows:
@@ -246,12 +247,12 @@ def _lockstep(
             sample = inbox.recv()
             if watch.abort is not None:
                 raise watch.abort
-            parsed = keys.parse(str(sample.key_expr))
-            if parsed.producer == "watchdog":
-                continue
-            sig = inputs.get((parsed.producer or "", parsed.kind or ""))
+            key = str(sample.key_expr)
+            sig = by_key.get(key)
             if sig is None:
-                raise AbortError(role, watch.step, f"unexpected message on {sample.key_expr}")
+                if key == wake_key:
+                    continue
+                raise AbortError(role, watch.step, f"unexpected message on {key}")
             try:
                 m = codec.decode(sig.kind, sample.payload.to_bytes())
             except CodecError as e:

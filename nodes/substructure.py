@@ -58,6 +58,18 @@ class SubstructureNode(StepNode):
                 if sig.lagged:
                     self.madd[i] = interface_mass(config, m.COMMANDS[i])
         self.m = max(self.m, rk4_substeps(config.dt, self.spectral_radius()))
+        # Compile (or load from numba's cache) before the run: a first step must not miss a deadline.
+        m.advance(
+            0.0,
+            config.dt,
+            1,
+            self.y.copy(),
+            self.p,
+            np.zeros((m.N_COEF, poly.N_COEF)),
+            self.madd,
+            self.lam.copy(),
+            self.cmd.copy(),
+        )
 
     def spectral_radius(self) -> float:
         """Largest |eigenvalue| of this node's equations at t = 0 (1/s), from a finite-difference

@@ -1,0 +1,90 @@
+"""Lockstep rate of the distributed emulator beside the bare transport, measured in the same run.
+
+    python benchmarks/bench_emulator.py [--system HS1] [--duration 10]
+
+Prints: (1) the emulator's steps/s (every role its own process, zenoh peer mesh on loopback);
+(2) the same lockstep computed in one process (the physics alone); (3) a bare 3-process zenoh ring
+(one message per edge per step, no computation, the same transport settings): the transport's limit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+RING = r'''
+import sys, time, zenoh
+from hybridlab.interface.transport import zenoh_config, declare_publisher, is_matching
+me, n, steps = int(sys.argv[1]), 3, int(sys.argv[2])
+eps = sys.argv[3].split(",")
+conf = zenoh_config(listen=[eps[me]], connect=[e for i, e in enumerate(eps) if i != me])
+with zenoh.open(conf) as s:
+    sub = s.declare_subscriber(f"bench/ring/{me}")
+    pub = declare_publisher(s, f"bench/ring/{(me + 1) % n}")
+    t_end = time.monotonic() + 30
+    while not is_matching(pub) and time.monotonic() < t_end:
+        time.sleep(0.01)
+    time.sleep(0.5)
+    payload = bytes(100)
+    t0 = time.perf_counter()
+    if me == 0:
+        pub.put(payload)
+    for k in range(steps):
+        sub.recv()
+        if me != 0 or k < steps - 1:
+            pub.put(payload)
+    if me == 0:
+        print(steps / (time.perf_counter() - t0))
+'''
+
+
+def bare_ring(steps: int) -> float:
+    from hybridlab.interface.transport import free_tcp_endpoint, low_latency_runtime_env
+
+    eps = ",".join(free_tcp_endpoint() for _ in range(3))
+    env = os.environ | low_latency_runtime_env()
+    procs = [subprocess.Popen([sys.executable, "-c", RING, str(i), str(steps), eps], stdout=subprocess.PIPE,
+                              text=True, env=env, start_new_session=True) for i in (1, 2, 0)]
+    try:
+        out = procs[-1].communicate(timeout=120)[0]
+    finally:
+        for p in procs:
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, 9)
+    return float(out.strip())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--system", default="HS1")
+    ap.add_argument("--duration", type=float, default=10.0)
+    args = ap.parse_args()
+    from hybridlab.nodes.config import RunConfig
+    from hybridlab.nodes.inprocess import run_inprocess
+    from hybridlab.nodes.launcher import launch
+
+    cfg = RunConfig(run_id=f"bench-{os.getpid()}", system=args.system, duration=args.duration)
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        res = launch(cfg, Path(tmp))
+        total = time.perf_counter() - t0
+    dist = cfg.steps / res.trajectory.wall_time
+    one = run_inprocess(cfg)
+    ring = bare_ring(cfg.steps)
+    print(f"{args.system}, {cfg.steps} steps of dt = {cfg.dt:g} s")
+    print(f"distributed lockstep   {dist:8,.0f} steps/s  (wall {res.trajectory.wall_time:.2f} s; "
+          f"{total:.1f} s with start-up)")
+    print(f"same steps in-process  {cfg.steps / one.wall_time:8,.0f} steps/s  (physics only)")
+    print(f"bare 3-process ring    {ring:8,.0f} steps/s  (transport only)")
+    print(f"distributed / bare ring = {dist / ring:.2f}")
+
+
+if __name__ == "__main__":
+    main()
