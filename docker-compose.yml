@@ -8,7 +8,6 @@
 
 x-role: &role
   build: .
-  image: hybridlab
   depends_on:
     - router
   volumes:

@@ -116,9 +116,10 @@ def run_coordinator(
         abort_pub = declare_publisher(session, keys.control(run, "abort", ROLE))
         try:
             _barrier(session, config, roles, board, peer_mode, external)
-            start_pub.put(codec.encode(msg.Start(run_id=run, config_hash=config.hash(), roles=roles)))
+            start = codec.encode(msg.Start(run_id=run, config_hash=config.hash(), roles=roles))
+            start_pub.put(start)
             started = time.perf_counter()
-            _watch(config, roles, board, progress, external)
+            _watch(config, roles, board, progress, external, lambda: start_pub.put(start))
             wall = time.perf_counter() - started
         except AbortError as e:
             abort_pub.put(codec.encode(msg.Abort(run, e.step, config.t(e.step), ROLE, e.node, e.reason)))
@@ -182,7 +183,9 @@ def _watch(
     board: _Board,
     progress: Progress | None,
     external: Callable[[], AbortError | None] | None,
+    restart: Callable[[], None],
 ) -> None:
+    """Watch the run to its end; Start is repeated until every role has sent its step-0 state."""
     quiet = max(5.0, 5 * config.step_deadline)  # no news from any node for this long: abort
     last_news, last_seen = time.monotonic(), -1
     while True:
@@ -194,6 +197,9 @@ def _watch(
                 if r not in board.done and time.monotonic() - when > LOST_GRACE:
                     raise AbortError(r, board.last_step.get(r, 0), "process lost (liveliness token gone)")
             step = min(board.last_step.get(r, 0) for r in roles)
+            started = all(0 in board.states[r] for r in roles)
+        if not started:
+            restart()
         if step != last_seen:
             last_seen, last_news = step, time.monotonic()
             if progress is not None:

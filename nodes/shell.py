@@ -38,6 +38,7 @@ SIGNAL_TYPES: dict[str, Any] = {
 HELLO_PERIOD = 0.1  # s between Hello repeats until Start
 # A finished node's token may vanish before its Done arrives (different paths): wait this long for it.
 LOST_GRACE = 0.3
+FIRST_STEP_DEADLINE = 10.0  # s
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,7 @@ class _Watch:
         self.step = 0
         self.done = False
         self.start_wait = threading.Event()
+        self.wake = threading.Event()  # a callback asks the watchdog to wake the stepping thread
         self.relayed = False  # the abort came from another node's Abort message
         self.finished: set[str] = set()  # roles whose Done arrived
         self.lost: dict[str, float] = {}  # role -> when its liveliness token went
@@ -109,7 +111,7 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
                 watch.start_wait.set()
             else:
                 return
-            wake_subscriber(session, wake_key)
+            watch.wake.set()
 
         def on_alive(sample: zenoh.Sample) -> None:
             other = str(sample.key_expr).rsplit("/", 1)[-1]
@@ -135,6 +137,9 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
 
         def watchdog() -> None:
             while not stop.wait(0.02):
+                if watch.wake.is_set():  # callbacks never touch the session themselves
+                    watch.wake.clear()
+                    wake_subscriber(session, wake_key)
                 for other, when in list(watch.lost.items()):
                     if (
                         other not in watch.finished
@@ -181,8 +186,10 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
             watch.done = True
             stop.set()
             dog.join(1.0)
-            for obj in (token, live, ctl, inbox):
+            for obj in (token, live, ctl):
                 obj.undeclare()
+            # the inbox goes with the session: undeclaring it while a callback thread delivers a
+            # wake-up into it raises "Already borrowed" (MEASURED.md)
     return report
 
 
@@ -227,12 +234,12 @@ def _lockstep(
             state_names=node.state_names,
         )
         ctl_pub["hello"].put(codec.encode(hello))
-        watch.start_wait.wait(HELLO_PERIOD)
-        while inbox.try_recv() is not None:  # nothing may arrive before Start but a wake-up
-            pass
+        watch.start_wait.wait(HELLO_PERIOD)  # (inputs that arrive meanwhile wait in the inbox)
     if watch.abort is not None:
         raise watch.abort
-    watch.deadline = config.step_deadline
+    # The first exchange may wait for the slowest node to see Start (it is repeated until every
+    # role has sent its step-0 state): a longer deadline for it, the step deadline from then on.
+    watch.deadline = max(FIRST_STEP_DEADLINE, config.step_deadline)
     watch.progress = time.monotonic()
     pending: dict[Signal, dict[int, np.ndarray]] = {s: {} for s in node.inputs}
     by_key = {keys.signal(run, s.producer, s.consumer, s.kind): s for s in node.inputs}
@@ -296,6 +303,8 @@ def _lockstep(
             else:
                 overruns += 1
         publish(k + 1, rows)
+        if k == 1:
+            watch.deadline = config.step_deadline
     wall = time.perf_counter() - start
     watch.done = True
     ctl_pub["done"].put(

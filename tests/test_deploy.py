@@ -1,0 +1,203 @@
+"""The container deployment (docker-compose.yml, Dockerfile, deploy/) checked as files, and the same
+router topology run with plain processes on loopback: a zenoh router and every lab role a client of it."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import IO, Any
+
+import pytest
+import yaml
+
+from hybridlab.cli import build_parser
+from hybridlab.interface.transport import free_tcp_endpoint, zenoh_config
+from hybridlab.nodes.config import RunConfig
+from hybridlab.nodes.plan import plan_of
+
+REPO = Path(__file__).resolve().parents[1]
+COMPOSE = REPO / "docker-compose.yml"
+ROUTER_ENDPOINT = "tcp/router:7447"
+ROLES = ("coordinator", "computational", "actuator", "physical")
+CLI = [sys.executable, "-m", "hybridlab.cli"]
+ROUTER_WAIT = 20.0  # s for the router to print that it listens
+RUN_TIMEOUT = 120.0  # s for the whole distributed run
+RUN_ARGS = ("--system", "HS1", "--duration", "0.2", "--dt", "1e-3", "--dt-out", "0.01")  # 200 steps
+
+
+def _compose() -> dict[str, Any]:
+    data = yaml.safe_load(COMPOSE.read_text())
+    assert isinstance(data, dict) and isinstance(data.get("services"), dict), "no services in compose file"
+    return data
+
+
+def _services() -> dict[str, dict[str, Any]]:
+    return _compose()["services"]
+
+
+def _mounts(service: dict[str, Any]) -> dict[Path, tuple[Path, bool]]:
+    """Container path -> (host path, read-only) of every bind mount of a service (short syntax)."""
+    out: dict[Path, tuple[Path, bool]] = {}
+    for volume in service.get("volumes", []):
+        assert isinstance(volume, str), f"volume {volume!r}: expected the short SRC:DST[:ro] syntax"
+        src, dst, *opts = volume.split(":")
+        out[Path(dst)] = ((REPO / src).resolve(), "ro" in opts)
+    return out
+
+
+def _host_path(service: dict[str, Any], container_path: Path) -> Path:
+    """The host file a service sees at `container_path`, through its bind mounts."""
+    for dst, (src, _) in _mounts(service).items():
+        if container_path.is_relative_to(dst):
+            return src / container_path.relative_to(dst)
+    raise AssertionError(f"{container_path} is not inside any volume of the service")
+
+
+def test_compose_file_is_the_compose_spec() -> None:
+    data = _compose()
+    assert "version" not in data, "the compose spec has no version key"
+    assert set(_services()) == {"router", *ROLES}
+
+
+def test_router_service_is_zenohd_listening_on_7447() -> None:
+    router = _services()["router"]
+    assert str(router["image"]).split(":")[0] == "eclipse/zenoh"
+    command = router["command"]
+    assert isinstance(command, list)
+    listen = [command[i + 1] for i, a in enumerate(command[:-1]) if a in ("-l", "--listen")]
+    assert listen == ["tcp/0.0.0.0:7447"]
+
+
+def test_every_role_of_the_configured_system_has_a_service() -> None:
+    services = _services()
+    coordinator = services["coordinator"]
+    args = build_parser().parse_args(coordinator["command"])
+    config = RunConfig.load(_host_path(coordinator, args.config))
+    for role in (*plan_of(config.system).roles, "coordinator"):
+        assert role in services, f"no service for role {role}"
+
+
+@pytest.mark.parametrize("role", ROLES)
+def test_role_service_runs_that_node_as_a_client_of_the_router(role: str) -> None:
+    service = _services()[role]
+    assert service["build"] == "."
+    assert "router" in service["depends_on"]
+    command = service["command"]
+    assert isinstance(command, list) and all(isinstance(a, str) for a in command)
+    args = build_parser().parse_args(command)
+    assert args.command == "node" and args.role == role
+    assert args.mode == "client" and args.connect == [ROUTER_ENDPOINT] and args.listen == []
+    mounts = _mounts(service)
+    assert any(src == REPO / "deploy" and ro for src, ro in mounts.values()), "./deploy not mounted read-only"
+    config_file = _host_path(service, args.config)
+    assert config_file.is_relative_to(REPO / "deploy") and config_file.is_file()
+    config = RunConfig.load(config_file)
+    assert role == "coordinator" or role in plan_of(config.system).roles
+
+
+def test_deploy_config_is_what_run_config_writes(tmp_path: Path) -> None:
+    config = RunConfig.load(REPO / "deploy" / "config.json")
+    assert (config.run_id, config.system) == ("compose-HS1", "HS1")
+    config.save(tmp_path / "config.json")
+    assert (tmp_path / "config.json").read_text() == (REPO / "deploy" / "config.json").read_text()
+
+
+def test_dockerfile_installs_the_repo_with_hybridlab_as_entrypoint() -> None:
+    lines = [ln.strip() for ln in (REPO / "Dockerfile").read_text().splitlines()]
+    assert lines[[ln.startswith("FROM ") for ln in lines].index(True)] == "FROM python:3.11-slim"
+    assert any(ln.startswith("RUN pip install .") for ln in lines)
+    assert 'ENTRYPOINT ["hybridlab"]' in lines
+    ignored = (REPO / ".dockerignore").read_text().splitlines()
+    assert ".venv" in ignored and ".git" in ignored
+
+
+def _lines(stream: IO[str], out: queue.Queue[str]) -> None:
+    for line in stream:
+        out.put(line)
+
+
+def _end_group(proc: subprocess.Popen[str]) -> None:
+    """SIGTERM the process group of `proc`, then SIGKILL it if it has not exited within 10 s."""
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(10)
+
+
+def test_distributed_run_through_a_router_process(tmp_path: Path) -> None:
+    """`hybridlab router` and `hybridlab run --connect`: every node (coordinator included) is a zenoh
+    client whose only endpoint is the router, so every message goes through it. A client session of
+    this test sees the run's signals and every role's Done, which only the router can have routed."""
+    import zenoh
+
+    endpoint = free_tcp_endpoint()
+    run_id = f"deploy-{os.getpid()}"
+    router = subprocess.Popen(
+        [*CLI, "router", "--listen", endpoint],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        assert router.stdout is not None
+        output: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=_lines, args=(router.stdout, output), daemon=True).start()
+        deadline, seen = time.monotonic() + ROUTER_WAIT, []
+        while not any(ln.startswith("router ") and f"listening on {endpoint}" in ln for ln in seen):
+            try:
+                seen.append(output.get(timeout=max(0.01, deadline - time.monotonic())))
+            except queue.Empty:
+                pytest.fail(f"router did not listen within {ROUTER_WAIT:g} s: {''.join(seen)!r}")
+        assert router.poll() is None
+
+        keys_seen: set[str] = set()
+        lock = threading.Lock()
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            with lock:
+                keys_seen.add(str(sample.key_expr))
+
+        with zenoh.open(zenoh_config(mode="client", connect=[endpoint])) as session:
+            sub = session.declare_subscriber(f"hybridlab/{run_id}/**", on_sample)
+            run = subprocess.Popen(
+                [*CLI, "run", *RUN_ARGS, "--run-id", run_id, "--connect", endpoint, "--out", str(tmp_path)],
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+                start_new_session=True,
+            )
+            try:
+                stdout, stderr = run.communicate(timeout=RUN_TIMEOUT)
+            except subprocess.TimeoutExpired:
+                _end_group(run)
+                pytest.fail(f"hybridlab run did not finish within {RUN_TIMEOUT:g} s")
+            time.sleep(0.2)  # the last samples the router forwards
+            sub.undeclare()
+        assert run.returncode == 0, stderr + stdout
+        assert "steps            200" in stdout
+        assert router.poll() is None, "the router exited during the run"
+
+        plan = plan_of("HS1")
+        expected = {f"hybridlab/{run_id}/ctl/done/{r}" for r in plan.roles} | {
+            f"hybridlab/{run_id}/sig/{s.producer}/{s.consumer}/{s.kind}" for s in plan.signals
+        }
+        with lock:
+            missing = expected - keys_seen
+        assert not missing, f"never seen through the router: {sorted(missing)}"
+    finally:
+        _end_group(router)
+    assert router.returncode == 0, "the router did not exit cleanly on SIGTERM"
