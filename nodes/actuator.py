@@ -49,9 +49,11 @@ class ActuatorNode(StepNode):
         sig, row = self.source[joint]
         return np.asarray(inputs[sig])[row] if sig in inputs else self.start[joint]["command"]
 
-    def _achieved(self) -> Rows:
+    def _achieved(self, joints: tuple[str, ...]) -> Rows:
         out: Rows = {}
         for s in self.outputs:
+            if not set(s.joints) <= set(joints):
+                continue
             rows = []
             for j in s.joints:
                 i = 3 * self.joints.index(j)
@@ -60,8 +62,20 @@ class ActuatorNode(StepNode):
         return out
 
     def initial(self, inputs: Rows) -> Rows:
+        return self._initial(self.joints, inputs)
+
+    def step(self, k: int, inputs: Rows) -> Rows:
+        return self._step(k, self.joints, inputs)
+
+    def initial_stage(self, i: int, inputs: Rows) -> Rows:
+        return self._initial(self.plan.stages[i].joints, inputs)
+
+    def step_stage(self, k: int, i: int, inputs: Rows) -> Rows:
+        return self._step(k, self.plan.stages[i].joints, inputs)
+
+    def _initial(self, joints: tuple[str, ...], inputs: Rows) -> Rows:
         g = self.gains
-        for j in self.joints:
+        for j in joints:
             c = self._command_at_start(inputs, j)
             i = 3 * self.joints.index(j)
             for ch in range(3):
@@ -69,28 +83,33 @@ class ActuatorNode(StepNode):
                     c[ch], c[3 + ch], self.x[0, i + ch], self.x[1, i + ch], self.x[2, i + ch], *g
                 )
         for s in self.inputs:
-            if not s.lagged:
+            if not s.lagged and s in inputs:
                 self.history[s].append(np.asarray(inputs[s], dtype=float))
-        return self._achieved()
+        return self._achieved(joints)
 
-    def step(self, k: int, inputs: Rows) -> Rows:
+    def _step(self, k: int, joints: tuple[str, ...], inputs: Rows) -> Rows:
         dt = self.config.dt
-        coef = np.zeros((3 * len(self.joints), poly.N_COEF))
-        for j in self.joints:
+        cols = np.array([3 * self.joints.index(j) + c for j in joints for c in range(3)])
+        coef = np.zeros((len(cols), poly.N_COEF))
+        for n, j in enumerate(joints):
             sig, row = self.source[j]
             new = np.asarray(inputs[sig])[row]
             h = self.history[sig]
-            i = 3 * self.joints.index(j)
             if sig.lagged:
                 prev = h[-1][row][3:6] if h else None
-                coef[i : i + 3] = poly.taylor_command(new[:3], new[3:], prev, dt)
+                coef[3 * n : 3 * n + 3] = poly.taylor_command(new[:3], new[3:], prev, dt)
             else:
                 cur = h[-1][row]
-                coef[i : i + 3] = poly.hermite3(cur[:3], cur[3:], new[:3], new[3:], dt)
-        advance(dt, self.m, self.x, coef, self.gains, self.acc)
-        for s in self.inputs:
+                coef[3 * n : 3 * n + 3] = poly.hermite3(cur[:3], cur[3:], new[:3], new[3:], dt)
+        if len(cols) == self.x.shape[1]:
+            advance(dt, self.m, self.x, coef, self.gains, self.acc)
+        else:
+            x, acc = np.ascontiguousarray(self.x[:, cols]), np.empty(len(cols))
+            advance(dt, self.m, x, coef, self.gains, acc)
+            self.x[:, cols], self.acc[cols] = x, acc
+        for s in {self.source[j][0] for j in joints}:
             h = self.history[s]
             h.append(np.asarray(inputs[s], dtype=float))
             if len(h) > 2:
                 del h[0]
-        return self._achieved()
+        return self._achieved(joints)

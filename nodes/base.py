@@ -58,6 +58,25 @@ class StepNode(ABC):
     def step(self, k: int, inputs: Rows) -> Rows:
         """Advance t_k -> t_{k+1}: step-(k+1) rows of earlier producers, step-k rows of later ones."""
 
+    # A node may step in more than one stage per step (the actuator: once per commanding side). A
+    # single-stage node needs none of what follows.
+    @property
+    def stages(self) -> tuple[int, ...]:
+        """Indices into plan.stages of this node's stages, in order."""
+        return self.plan.stages_of(self.role)
+
+    def stage_inputs(self, i: int) -> tuple[Signal, ...]:
+        return tuple(s for s in self.inputs if s.consumer_stage == i)
+
+    def stage_outputs(self, i: int) -> tuple[Signal, ...]:
+        return tuple(s for s in self.outputs if s.producer_stage == i)
+
+    def initial_stage(self, i: int, inputs: Rows) -> Rows:
+        return self.initial(inputs)
+
+    def step_stage(self, k: int, i: int, inputs: Rows) -> Rows:
+        return self.step(k, inputs)
+
 
 def initial_interface(system: System, y0: np.ndarray, p: np.ndarray) -> dict[str, dict[str, np.ndarray]]:
     """Per cut joint the command (6: pose, rate) and achieved motion (9: pose, rate, acceleration) at t = 0.

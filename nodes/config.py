@@ -25,7 +25,8 @@ class RunConfig:
 
     steps = duration / dt lockstep steps; every node publishes its state every dt_out (a multiple of dt);
     each substructure and actuator integrates its step in sub-steps no longer than max_substep;
-    the measured force is extrapolated over a step with a polynomial of order `extrapolation` (0..2).
+    the measured force is extrapolated over a step with a polynomial of order `extrapolation` (0..2;
+    None: the system's stable default, see force_extrapolation).
     """
 
     run_id: str
@@ -34,7 +35,7 @@ class RunConfig:
     duration: float = 20.0
     dt_out: float = 0.01
     max_substep: float = 2.5e-4
-    extrapolation: int = 1
+    extrapolation: int | None = None
     inertia_compensation: bool = True
     step_deadline: float = 1.0
     startup_timeout: float = 60.0
@@ -56,8 +57,10 @@ class RunConfig:
                     problems.append(
                         f"{name} = {getattr(self, name)!r} must be a whole number of dt = {self.dt!r}"
                     )
-        if self.extrapolation not in (0, 1, 2) or isinstance(self.extrapolation, bool):
-            problems.append(f"extrapolation = {self.extrapolation!r} must be 0, 1 or 2")
+        if self.extrapolation is not None and (
+            self.extrapolation not in (0, 1, 2) or isinstance(self.extrapolation, bool)
+        ):
+            problems.append(f"extrapolation = {self.extrapolation!r} must be 0, 1, 2 or null (the system's)")
         from hybridlab.interface.keys import validate_name
 
         try:
@@ -74,6 +77,15 @@ class RunConfig:
     @property
     def state_every(self) -> int:
         return round(self.dt_out / self.dt)
+
+    def force_extrapolation(self) -> int:
+        """Order of the measured-force extrapolation: as configured, else 1 (second-order scheme), and 0
+        for a split with two actuated interfaces (HS3), where order 1 is unstable (paper-notes N13)."""
+        if self.extrapolation is not None:
+            return self.extrapolation
+        from hybridlab.mechanics.splits import get_split
+
+        return 0 if len(get_split(self.system).cuts) > 1 else 1
 
     def substeps(self) -> int:
         return max(1, math.ceil(self.dt / self.max_substep - 1e-9))

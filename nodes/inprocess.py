@@ -29,15 +29,17 @@ def run_inprocess(config: RunConfig) -> Trajectory:
 
     plan = plan_of(config.system)
     nodes = [make_node(config, r) for r in plan.roles]
+    by_role = {n.role: n for n in nodes}
+    stages = [(i, by_role[st.role]) for i, st in enumerate(plan.stages)]
     start = time.perf_counter()
     mailbox: Rows = {}
-    for node in nodes:
-        mailbox.update(node.initial({s: mailbox[s] for s in node.inputs if s in mailbox}))
+    for i, node in stages:
+        mailbox.update(node.initial_stage(i, {s: mailbox[s] for s in node.stage_inputs(i) if s in mailbox}))
     every = config.state_every
     samples: dict[str, list[np.ndarray]] = {n.role: [n.state()] for n in nodes}
     for k in range(config.steps):
-        for node in nodes:
-            mailbox.update(node.step(k, {s: mailbox[s] for s in node.inputs}))
+        for i, node in stages:
+            mailbox.update(node.step_stage(k, i, {s: mailbox[s] for s in node.stage_inputs(i)}))
         if (k + 1) % every == 0:
             for n in nodes:
                 samples[n.role].append(n.state())

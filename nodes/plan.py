@@ -5,9 +5,12 @@ commanding side sends its pose to the actuator ("command"), the actuator drives 
 ("achieved") and the following side's load cell goes back to the commanding side ("measured_force").
 Signals with the same producer, consumer and kind travel as one message per step.
 
-Lockstep rule (DESIGN.md): the roles step in ORDER. Advancing from t_k to t_{k+1}, a role uses the
-step-(k+1) message of every producer before it in ORDER (known at both ends of the step: interpolated)
-and the step-k message of every producer after it (known only at the start: extrapolated).
+Lockstep rule (DESIGN.md): within a step the roles run in a fixed sequence of *stages*: the
+computational node, the actuator channels it commands, the physical node, then the actuator channels
+the physical node commands (HS3's second interface). Advancing from t_k to t_{k+1}, a stage uses the
+step-(k+1) message of every producer staged before it (known at both ends of the step: interpolated)
+and the step-k message of every producer staged after it (known only at the start: extrapolated).
+Stepping the second interface's actuator after the physical node keeps its command interpolated.
 """
 
 from __future__ import annotations
@@ -25,18 +28,29 @@ WIDTH: dict[Kind, int] = {"command": 6, "achieved": 9, "measured_force": 3}
 
 
 @dataclass(frozen=True)
+class Stage:
+    """One slot of the per-step sequence: `role` steps (for the actuator, only the channels of `joints`)."""
+
+    role: Role
+    joints: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
 class Signal:
-    """One message stream of a run: `producer` sends `kind` rows for `joints` to `consumer` every step."""
+    """One message stream of a run: `producer` sends `kind` rows for `joints` to `consumer` every step,
+    from the stage `producer_stage` to the stage `consumer_stage` of the plan."""
 
     producer: Role
     consumer: Role
     kind: Kind
     joints: tuple[str, ...]
+    producer_stage: int = 0
+    consumer_stage: int = 0
 
     @property
     def lagged(self) -> bool:
         """True if the consumer steps before the producer (it extrapolates the step-k message)."""
-        return ORDER.index(self.producer) > ORDER.index(self.consumer)
+        return self.producer_stage > self.consumer_stage
 
 
 @dataclass(frozen=True)
@@ -44,12 +58,16 @@ class Plan:
     system: str
     roles: tuple[Role, ...]
     signals: tuple[Signal, ...]
+    stages: tuple[Stage, ...] = (Stage("computational"),)
 
     def inputs(self, role: str) -> tuple[Signal, ...]:
         return tuple(s for s in self.signals if s.consumer == role)
 
     def outputs(self, role: str) -> tuple[Signal, ...]:
         return tuple(s for s in self.signals if s.producer == role)
+
+    def stages_of(self, role: str) -> tuple[int, ...]:
+        return tuple(i for i, st in enumerate(self.stages) if st.role == role)
 
 
 def cut_sides(split: Split) -> list[tuple[str, Role, Role]]:
@@ -68,15 +86,32 @@ def plan_of(system: str) -> Plan:
     split = get_split(system)
     if not split.cuts:
         return Plan(split.name, ("computational",), ())
+    sides = cut_sides(split)
+    stages: list[Stage] = []
+    for role in ("computational", "physical"):
+        stages.append(Stage(role))  # type: ignore[arg-type]
+        driven = tuple(j for j, commander, _ in sides if commander == role)
+        if driven:
+            stages.append(Stage("actuator", driven))
+
+    def stage_of(role: str, joint: str) -> int:
+        return next(
+            i for i, st in enumerate(stages) if st.role == role and (not st.joints or joint in st.joints)
+        )
+
     streams: dict[tuple[Role, Role, Kind], list[str]] = {}
-    for joint, commander, follower in cut_sides(split):
+    for joint, commander, follower in sides:
         for key in (
             (commander, "actuator", "command"),
             ("actuator", follower, "achieved"),
             (follower, commander, "measured_force"),
         ):
             streams.setdefault(key, []).append(joint)  # type: ignore[arg-type]
-    signals = tuple(Signal(p, c, k, tuple(j)) for (p, c, k), j in streams.items())
-    order = {r: i for i, r in enumerate(ORDER)}
-    signals = tuple(sorted(signals, key=lambda s: (order[s.producer], order[s.consumer], s.kind)))
-    return Plan(split.name, ORDER, signals)
+    signals = []
+    for (p, c, k), joints in streams.items():
+        ps = {stage_of(p, j) for j in joints}
+        cs = {stage_of(c, j) for j in joints}
+        assert len(ps) == len(cs) == 1, "a message stream spans two stages"
+        signals.append(Signal(p, c, k, tuple(joints), ps.pop(), cs.pop()))
+    signals.sort(key=lambda s: (s.producer_stage, s.consumer_stage, s.kind))
+    return Plan(split.name, ORDER, tuple(signals), tuple(stages))

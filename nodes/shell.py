@@ -281,28 +281,35 @@ def _lockstep(
         t = config.t(k)
         for s, v in rows.items():
             pubs[s].put(codec.encode(SIGNAL_TYPES[s.kind](run, k, t, s.joints, v)))
+
+    def publish_state(k: int) -> None:
         if k % config.state_every == 0:
-            state_pub.put(codec.encode(msg.NodeState(run, k, t, role, node.state())))
+            state_pub.put(codec.encode(msg.NodeState(run, k, config.t(k), role, node.state())))
 
     start = time.perf_counter()
-    same = [s for s in node.inputs if not s.lagged]
-    publish(0, node.initial(receive({s: 0 for s in same})))
+    stages = [(i, node.stage_inputs(i)) for i in node.stages]
+    for i, ins in stages:
+        publish(0, node.initial_stage(i, receive({s: 0 for s in ins if not s.lagged})))
+    publish_state(0)
     overruns = 0
+    pace = config.realtime and role == node.plan.stages[0].role
     for k in range(config.steps):
         watch.step = k
-        rows_in = receive({s: (k if s.lagged else k + 1) for s in node.inputs})
-        watch.progress = time.monotonic()
-        try:
-            rows = node.step(k, rows_in)
-        except RunError as e:  # e.g. a diverged state: the whole run stops, this node named
-            raise AbortError(role, k, str(e)) from None
-        if config.realtime and role == node.plan.roles[0]:
-            lag = start + (k + 1) * config.dt - time.perf_counter()
-            if lag > 0:
-                time.sleep(lag)
-            else:
-                overruns += 1
-        publish(k + 1, rows)
+        for i, ins in stages:
+            rows_in = receive({s: (k if s.lagged else k + 1) for s in ins})
+            watch.progress = time.monotonic()
+            try:
+                rows = node.step_stage(k, i, rows_in)
+            except RunError as e:  # e.g. a diverged state: the whole run stops, this node named
+                raise AbortError(role, k, str(e)) from None
+            if pace and i == stages[0][0]:
+                lag = start + (k + 1) * config.dt - time.perf_counter()
+                if lag > 0:
+                    time.sleep(lag)
+                else:
+                    overruns += 1
+            publish(k + 1, rows)
+        publish_state(k + 1)
         if k == 1:
             watch.deadline = config.step_deadline
     wall = time.perf_counter() - start

@@ -53,6 +53,7 @@ class SubstructureNode(StepNode):
         self.follow_src = [self._source("achieved", j) for j in m.FOLLOWS]
         self.command_src = [self._source("measured_force", j) for j in m.COMMANDS]
         self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
+        self.motion_end: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         if config.inertia_compensation:
             for i, (sig, _row) in enumerate(self.command_src):
                 if sig.lagged:
@@ -150,7 +151,14 @@ class SubstructureNode(StepNode):
             new = np.asarray(inputs[sig])[row]
             if sig.lagged:
                 prev = h[-1][row][6:9] if h else None
-                coef[3 * i : 3 * i + 3] = poly.taylor_motion(new[:3], new[3:6], new[6:9], prev, dt)
+                aim = poly.taylor_motion(new[:3], new[3:6], new[6:9], prev, dt)
+                last = self.motion_end.get(i)
+                # From where the last step's motion ended (pose, rate and acceleration stay continuous,
+                # so the stiff boom and cable see no jump), to where the latest sample points.
+                u0, v0, a0 = (new[:3], new[3:6], new[6:9]) if last is None else last
+                u1, v1, a1 = (poly.value(aim, dt, d) for d in (0, 1, 2))
+                coef[3 * i : 3 * i + 3] = poly.hermite5(u0, v0, a0, u1, v1, a1, dt)
+                self.motion_end[i] = (u1, v1, a1)
             else:
                 cur = h[-1][row]
                 coef[3 * i : 3 * i + 3] = poly.hermite5(
@@ -161,13 +169,15 @@ class SubstructureNode(StepNode):
             r0 = 3 * (nf + i)
             if sig.lagged:
                 hist = [x[row] for x in self.history[sig][-2:]] + [np.asarray(inputs[sig])[row]]
-                coef[r0 : r0 + 3] = poly.extrapolate(hist, dt, self.config.extrapolation)
+                coef[r0 : r0 + 3] = poly.extrapolate(hist, dt, self.config.force_extrapolation())
             else:
                 coef[r0 : r0 + 3] = poly.linear(self.history[sig][-1][row], np.asarray(inputs[sig])[row], dt)
         for i in range(len(m.COMMANDS)):  # measured less modelled force, both extrapolated (N13)
             if np.any(self.madd[i]):
                 r0 = 3 * (nf + i)
-                coef[r0 : r0 + 3] -= poly.extrapolate(self.model_history[i], dt, self.config.extrapolation)
+                coef[r0 : r0 + 3] -= poly.extrapolate(
+                    self.model_history[i], dt, self.config.force_extrapolation()
+                )
         m.advance(self.config.t(k), dt, self.m, self.y, self.p, coef, self.madd, self.lam, self.cmd)
         self._remember_model()
         self._remember(inputs)

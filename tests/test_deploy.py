@@ -138,7 +138,11 @@ def _end_group(proc: subprocess.Popen[str]) -> None:
 def test_distributed_run_through_a_router_process(tmp_path: Path) -> None:
     """`hybridlab router` and `hybridlab run --connect`: every node (coordinator included) is a zenoh
     client whose only endpoint is the router, so every message goes through it. A client session of
-    this test sees the run's signals and every role's Done, which only the router can have routed."""
+    this test, also connected only to the router, sees every role's Hello, step-0 state and Done.
+
+    It subscribes to control and state keys only: a subscriber matching the signal keys would make the
+    nodes' publishers "matching" before their consumers subscribe, and so defeat the readiness wait.
+    """
     import zenoh
 
     endpoint = free_tcp_endpoint()
@@ -171,7 +175,10 @@ def test_distributed_run_through_a_router_process(tmp_path: Path) -> None:
                 keys_seen.add(str(sample.key_expr))
 
         with zenoh.open(zenoh_config(mode="client", connect=[endpoint])) as session:
-            sub = session.declare_subscriber(f"hybridlab/{run_id}/**", on_sample)
+            subs = [
+                session.declare_subscriber(f"hybridlab/{run_id}/{what}", on_sample)
+                for what in ("ctl/**", "state/*")
+            ]
             run = subprocess.Popen(
                 [*CLI, "run", *RUN_ARGS, "--run-id", run_id, "--connect", endpoint, "--out", str(tmp_path)],
                 stdin=subprocess.DEVNULL,
@@ -186,14 +193,16 @@ def test_distributed_run_through_a_router_process(tmp_path: Path) -> None:
                 _end_group(run)
                 pytest.fail(f"hybridlab run did not finish within {RUN_TIMEOUT:g} s")
             time.sleep(0.2)  # the last samples the router forwards
-            sub.undeclare()
+            for sub in subs:
+                sub.undeclare()
         assert run.returncode == 0, stderr + stdout
         assert "steps            200" in stdout
         assert router.poll() is None, "the router exited during the run"
 
-        plan = plan_of("HS1")
-        expected = {f"hybridlab/{run_id}/ctl/done/{r}" for r in plan.roles} | {
-            f"hybridlab/{run_id}/sig/{s.producer}/{s.consumer}/{s.kind}" for s in plan.signals
+        expected = {
+            f"hybridlab/{run_id}/{what}/{role}"
+            for what in ("ctl/hello", "state", "ctl/done")
+            for role in plan_of("HS1").roles
         }
         with lock:
             missing = expected - keys_seen

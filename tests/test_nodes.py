@@ -98,6 +98,12 @@ def test_lockstep_scheme_converges_at_second_order_to_the_monolithic_solution(sy
     assert order > 1.6, (coarse, fine)
 
 
+def test_hs3_converges_with_the_zero_order_force_hold() -> None:
+    # HS3's default: the measured force held over a step (order 1 is unstable there, paper-notes N13)
+    coarse, fine = _difference("HS3", 1e-3, 2.0), _difference("HS3", 5e-4, 2.0)
+    assert fine < 1e-4 and np.log2(coarse / fine) > 0.8, (coarse, fine)
+
+
 def test_reference_system_as_one_node_matches_the_monolithic_solver() -> None:
     assert _difference("RS", 1e-3, 2.0) < 1e-6
 
