@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -57,7 +58,15 @@ def node_command(args: argparse.Namespace) -> int:
         return 0
     node = make_node(config, args.role)
     try:
-        rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, node)
+        profile = os.environ.get("HYBRIDLAB_PROFILE")  # a directory: write ROLE.prof (cProfile) there
+        if profile:
+            import cProfile
+
+            with cProfile.Profile() as prof:
+                rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, node)
+            prof.dump_stats(str(Path(profile) / f"{args.role}.prof"))
+        else:
+            rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, node)
     except AbortError as e:
         log(args.role, f"aborted: {e}")
         return EXIT_ABORTED
@@ -148,6 +157,8 @@ def summary(config: RunConfig, traj: object) -> str:
         f"wall time        {traj.wall_time:.3f} s ({config.steps / traj.wall_time:,.0f} steps/s)",
         f"real-time factor {config.duration / traj.wall_time:.2f}x",
     ]
+    if config.realtime:
+        lines.append(f"overruns         {traj.overruns} of {config.steps} steps missed the wall clock")
     mono = simulate(config.system, config.params, duration=config.duration, options=opts)
     a, b = sol.state_vector(), mono.state_vector()
     diff = float(np.sqrt(np.sum((a - b) ** 2) / np.sum(b**2)))

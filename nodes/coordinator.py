@@ -138,7 +138,8 @@ def run_coordinator(
         if missing:
             raise AbortError(r, missing[0], f"{len(missing)} state samples never arrived")
         states[r] = np.array([got[k] for k in range(0, n * every, every)])
-    return Trajectory(config, np.arange(n) * config.dt_out, states, wall)
+    overruns = max((d.overruns for d in board.done.values()), default=0)
+    return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns)
 
 
 def _check_external(board: _Board, external: Callable[[], AbortError | None] | None) -> None:

@@ -21,6 +21,7 @@ class Trajectory:
     t: np.ndarray
     states: dict[str, np.ndarray]
     wall_time: float = 0.0
+    overruns: int = 0  # steps that missed the wall clock in a --realtime run (0 otherwise)
 
     def solution(self) -> Solution:
         """The run as a `Solution` of its system (q, qd, actuator states) with every observable."""

@@ -95,3 +95,51 @@ def test_killing_a_node_aborts_the_run_naming_it_and_leaves_nothing(victim: str,
     assert "aborted" in err and victim in err.splitlines()[-1], err
     assert elapsed < 10.0  # about a second on an idle machine; the bound only guards against a hang
     assert not [r for r, pid in pids.items() if _alive(pid)]
+
+
+def test_run_command_end_to_end_prints_the_summary_and_realtime_overruns(tmp_path: Path) -> None:
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybridlab.cli",
+        "run",
+        "--system",
+        "HS2",
+        "--omega",
+        "1.0",
+        "--duration",
+        "0.1",
+        "--realtime",
+        "--out",
+        str(tmp_path),
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    out = done.stdout
+    for needle in (
+        "steps            100",
+        "real-time factor",
+        "overruns",
+        "emulator vs monolithic HS2",
+        "E^HI_delta[boom]",
+    ):
+        assert needle in out, out
+    run_dir = next(tmp_path.iterdir())
+    assert {p.name for p in run_dir.iterdir()} >= {"config.json", "pids.json", "trajectory.npz"}
+
+
+def test_bad_input_gives_one_line_errors(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"run_id": "x", "system": "HS7", "dt": 0}')
+    for args in (
+        ["run", "--system", "HS9", "--duration", "0.1", "--out", str(tmp_path)],
+        ["node", "physical", "--config", str(bad)],
+        ["node", "crane-operator", "--config", str(bad)],
+        ["run", "--dt", "-1"],
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "hybridlab.cli", *args], capture_output=True, text=True, timeout=120
+        )
+        assert done.returncode == 2, (args, done.stderr)
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
