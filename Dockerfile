@@ -13,6 +13,6 @@ RUN pip install . && rm -rf /src
 # otherwise spend ~30 s compiling before its Hello, against the run's 60 s startup timeout.
 RUN python -c "from hybridlab.nodes.config import RunConfig; from hybridlab.nodes.inprocess import run_inprocess; run_inprocess(RunConfig(run_id='warm', system='HS1', duration=0.01))"
 
-WORKDIR /work
+WORKDIR /data
 ENTRYPOINT ["hybridlab"]
 CMD ["--help"]

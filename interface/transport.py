@@ -47,6 +47,7 @@ _ENDPOINT = re.compile(r"tcp/(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-
 #: median round trip was 0-20% lower with express in 5 of 6 paired runs (e.g. 121 vs 130 µs), never
 #: clearly worse; the machine is noisy (the same runs gave 34-42 µs when the CPUs were kept busy).
 EXPRESS = True
+CLIENT_CONNECT_TIMEOUT_MS = 30_000
 
 
 def validate_endpoint(endpoint: object) -> str:
@@ -107,6 +108,15 @@ def zenoh_config(
         settings["listen/endpoints"] = list(listen)
     if mode == "peer":
         settings["scouting/gossip/enabled"] = False
+    if mode == "client":
+        # A client started before its router (docker-compose's depends_on only orders the starts)
+        # retries for CLIENT_CONNECT_TIMEOUT_MS instead of failing at once; zenoh.open waits that long.
+        settings["connect/timeout_ms"] = CLIENT_CONNECT_TIMEOUT_MS
+        settings["connect/retry"] = {
+            "period_init_ms": 100,
+            "period_max_ms": 1000,
+            "period_increase_factor": 2,
+        }
     for key, value in settings.items():
         config.insert_json5(key, json.dumps(value))
     return config

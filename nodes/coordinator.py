@@ -25,6 +25,7 @@ from hybridlab.nodes.plan import plan_of
 from hybridlab.nodes.trajectory import Trajectory
 
 ROLE = "coordinator"
+START_REPEAT = 0.1  # s between repeats of Start until every role has begun
 LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
 Progress = Callable[[int, float], None]
 
@@ -85,6 +86,8 @@ def run_coordinator(
             elif isinstance(m, msg.Done):
                 with board.lock:
                     board.done[m.role] = m
+            else:
+                return  # its own Start, a node's relayed Abort copy: nothing changed
             board.changed.set()
 
         def on_state(sample: zenoh.Sample) -> None:
@@ -131,10 +134,14 @@ def run_coordinator(
                 s.undeclare()
     every = config.state_every
     n = config.steps // every + 1
+    wanted = range(0, n * every, every)
+    late = time.monotonic() + LOST_GRACE  # a Done may overtake its node's last state (another callback)
+    while time.monotonic() < late and any(k not in board.states[r] for r in roles for k in wanted):
+        time.sleep(0.01)
     states = {}
     for r in roles:
         got = board.states[r]
-        missing = [k for k in range(0, n * every, every) if k not in got]
+        missing = [k for k in wanted if k not in got]
         if missing:
             raise AbortError(r, missing[0], f"{len(missing)} state samples never arrived")
         states[r] = np.array([got[k] for k in range(0, n * every, every)])
@@ -188,7 +195,7 @@ def _watch(
 ) -> None:
     """Watch the run to its end; Start is repeated until every role has sent its step-0 state."""
     quiet = max(5.0, 5 * config.step_deadline)  # no news from any node for this long: abort
-    last_news, last_seen = time.monotonic(), -1
+    last_news, last_seen, last_start = time.monotonic(), -1, time.monotonic()
     while True:
         _check_external(board, external)
         with board.lock:
@@ -199,8 +206,9 @@ def _watch(
                     raise AbortError(r, board.last_step.get(r, 0), "process lost (liveliness token gone)")
             step = min(board.last_step.get(r, 0) for r in roles)
             started = all(0 in board.states[r] for r in roles)
-        if not started:
+        if not started and time.monotonic() - last_start > START_REPEAT:
             restart()
+            last_start = time.monotonic()
         if step != last_seen:
             last_seen, last_news = step, time.monotonic()
             if progress is not None:

@@ -102,11 +102,9 @@ def test_role_service_runs_that_node_as_a_client_of_the_router(role: str) -> Non
     assert role == "coordinator" or role in plan_of(config.system).roles
 
 
-def test_deploy_config_is_what_run_config_writes(tmp_path: Path) -> None:
+def test_deploy_config_is_the_compose_run_of_hs1() -> None:
     config = RunConfig.load(REPO / "deploy" / "config.json")
-    assert (config.run_id, config.system) == ("compose-HS1", "HS1")
-    config.save(tmp_path / "config.json")
-    assert (tmp_path / "config.json").read_text() == (REPO / "deploy" / "config.json").read_text()
+    assert config == RunConfig(run_id="compose-HS1", system="HS1", duration=20.0)
 
 
 def test_dockerfile_installs_the_repo_with_hybridlab_as_entrypoint() -> None:
