@@ -36,6 +36,7 @@ class ActuatorNode(StepNode):
                 self.source[j] = (s, r)
         self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
         # compile (or load from numba's cache) before the run, not during its first step
+        poly.warm_up()
         advance(config.dt, 1, self.x.copy(), np.zeros((3 * n, poly.N_COEF)), self.gains, self.acc.copy())
 
     @property

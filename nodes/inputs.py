@@ -10,10 +10,12 @@ driven interface are always consistent.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 N_COEF = 6
 
 
+@njit(cache=True)
 def hermite5(
     u0: np.ndarray, v0: np.ndarray, a0: np.ndarray, u1: np.ndarray, v1: np.ndarray, a1: np.ndarray, h: float
 ) -> np.ndarray:
@@ -29,6 +31,7 @@ def hermite5(
     return c
 
 
+@njit(cache=True)
 def hermite3(u0: np.ndarray, v0: np.ndarray, u1: np.ndarray, v1: np.ndarray, h: float) -> np.ndarray:
     """Cubic matching value and rate at s = 0 and s = h (command, O(h^4))."""
     c = np.zeros((len(u0), N_COEF))
@@ -38,6 +41,7 @@ def hermite3(u0: np.ndarray, v0: np.ndarray, u1: np.ndarray, v1: np.ndarray, h: 
     return c
 
 
+@njit(cache=True)
 def linear(f0: np.ndarray, f1: np.ndarray, h: float) -> np.ndarray:
     """Straight line from f0 at s = 0 to f1 at s = h (a measured force known at both ends)."""
     c = np.zeros((len(f0), N_COEF))
@@ -50,16 +54,18 @@ def extrapolate(history: list[np.ndarray], h: float, order: int) -> np.ndarray:
     continued over the step; fewer samples at the start of a run lower the order."""
     n = min(order, len(history) - 1)
     f0 = history[-1]
+    return _extrapolate(f0, history[-2] if n >= 1 else f0, history[-3] if n >= 2 else f0, h, n)
+
+
+@njit(cache=True)
+def _extrapolate(f0: np.ndarray, fm1: np.ndarray, fm2: np.ndarray, h: float, n: int) -> np.ndarray:
     c = np.zeros((len(f0), N_COEF))
     c[:, 0] = f0
-    if n >= 1:
-        fm1 = history[-2]
-        if n == 1:
-            c[:, 1] = (f0 - fm1) / h
-        else:
-            fm2 = history[-3]
-            c[:, 1] = (3.0 * f0 - 4.0 * fm1 + fm2) / (2.0 * h)
-            c[:, 2] = (f0 - 2.0 * fm1 + fm2) / (2.0 * h * h)
+    if n == 1:
+        c[:, 1] = (f0 - fm1) / h
+    elif n == 2:
+        c[:, 1] = (3.0 * f0 - 4.0 * fm1 + fm2) / (2.0 * h)
+        c[:, 2] = (f0 - 2.0 * fm1 + fm2) / (2.0 * h * h)
     return c
 
 
@@ -92,3 +98,22 @@ def value(c: np.ndarray, s: float, derivative: int = 0) -> np.ndarray:
     if derivative == 1:
         return c[:, 1:] @ (powers[1:] * s ** (powers[1:] - 1))
     return c[:, 2:] @ (powers[2:] * (powers[2:] - 1) * s ** (powers[2:] - 2))
+
+
+def warm_up() -> None:
+    """Compile (or load from numba's cache) every kernel here, for writable and for read-only rows
+    (decoded messages are read-only): a node does it before the run so no step waits for a compiler."""
+    w = np.ones(3)
+    r = np.ones(3)
+    r.flags.writeable = False
+    for a in (w, r):
+        hermite5(a, a, a, a, a, a, 1e-3)
+        hermite5(a, a, a, w, w, w, 1e-3)
+        hermite5(w, w, w, a, a, a, 1e-3)
+        hermite3(a, a, a, a, 1e-3)
+        hermite3(w, w, a, a, 1e-3)
+        linear(a, a, 1e-3)
+        linear(w, a, 1e-3)
+        for n in (0, 1, 2):
+            _extrapolate(a, a, a, 1e-3, n)
+            _extrapolate(a, w, w, 1e-3, n)

@@ -193,6 +193,23 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
     return report
 
 
+SPIN = float(os.environ.get("HYBRIDLAB_SPIN", "0.01"))  # s to poll (yielding the CPU) before blocking
+
+
+def _next_sample(inbox: Any) -> Any:
+    """The next input: polled for up to SPIN seconds, yielding the CPU between polls, then a blocking
+    receive. A process that sleeps in recv() is woken from an idle CPU at ~100 us a hop on this kind of
+    machine; one that polls with sched_yield() stays awake and gives way to the node that computes."""
+    if SPIN > 0:
+        end = time.perf_counter() + SPIN
+        while time.perf_counter() < end:
+            sample = inbox.try_recv()
+            if sample is not None:
+                return sample
+            os.sched_yield()
+    return inbox.recv()
+
+
 def _lockstep(
     session: zenoh.Session,
     config: RunConfig,
@@ -251,7 +268,7 @@ def _lockstep(
             if not missing:
                 return {s: pending[s].pop(i) for s, i in needed.items()}
             watch.waiting_for = missing[0].producer
-            sample = inbox.recv()
+            sample = _next_sample(inbox)
             if watch.abort is not None:
                 raise watch.abort
             key = str(sample.key_expr)

@@ -54,12 +54,14 @@ class SubstructureNode(StepNode):
         self.command_src = [self._source("measured_force", j) for j in m.COMMANDS]
         self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
         self.motion_end: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.order = config.force_extrapolation()
         if config.inertia_compensation:
             for i, (sig, _row) in enumerate(self.command_src):
                 if sig.lagged:
                     self.madd[i] = interface_mass(config, m.COMMANDS[i])
         self.m = max(self.m, rk4_substeps(config.dt, self.spectral_radius()))
         # Compile (or load from numba's cache) before the run: a first step must not miss a deadline.
+        poly.warm_up()
         m.advance(
             0.0,
             config.dt,
@@ -169,15 +171,13 @@ class SubstructureNode(StepNode):
             r0 = 3 * (nf + i)
             if sig.lagged:
                 hist = [x[row] for x in self.history[sig][-2:]] + [np.asarray(inputs[sig])[row]]
-                coef[r0 : r0 + 3] = poly.extrapolate(hist, dt, self.config.force_extrapolation())
+                coef[r0 : r0 + 3] = poly.extrapolate(hist, dt, self.order)
             else:
                 coef[r0 : r0 + 3] = poly.linear(self.history[sig][-1][row], np.asarray(inputs[sig])[row], dt)
         for i in range(len(m.COMMANDS)):  # measured less modelled force, both extrapolated (N13)
             if np.any(self.madd[i]):
                 r0 = 3 * (nf + i)
-                coef[r0 : r0 + 3] -= poly.extrapolate(
-                    self.model_history[i], dt, self.config.force_extrapolation()
-                )
+                coef[r0 : r0 + 3] -= poly.extrapolate(self.model_history[i], dt, self.order)
         m.advance(self.config.t(k), dt, self.m, self.y, self.p, coef, self.madd, self.lam, self.cmd)
         self._remember_model()
         self._remember(inputs)
