@@ -22,9 +22,11 @@ from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher
 from hybridlab.nodes.config import RunConfig
 from hybridlab.nodes.plan import plan_of
+from hybridlab.nodes.shell import STALL
 from hybridlab.nodes.trajectory import Trajectory
 
 ROLE = "coordinator"
+STALL_WINDOW = 0.15  # s to gather stall reports before naming the culprit
 START_REPEAT = 0.1  # s between repeats of Start until every role has begun
 LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
 Progress = Callable[[int, float], None]
@@ -41,6 +43,7 @@ class _Board:
     last_step: dict[str, int] = field(default_factory=dict)
     changed: threading.Event = field(default_factory=threading.Event)
     lost: dict[str, float] = field(default_factory=dict)
+    stalls: dict[str, tuple[str, int, str, float]] = field(default_factory=dict)  # reporter -> report
 
     def fail(self, e: AbortError) -> None:
         with self.lock:
@@ -81,8 +84,12 @@ def run_coordinator(
                     board.fail(AbortError(m.role, 0, problem))
                 with board.lock:
                     board.hellos[m.role] = m
-            elif isinstance(m, msg.Abort):
-                board.fail(AbortError(m.node, m.step, m.reason))
+            elif isinstance(m, msg.Abort) and m.reporter != ROLE:
+                if m.reason.startswith(STALL):
+                    with board.lock:
+                        board.stalls.setdefault(m.reporter, (m.node, m.step, m.reason, time.monotonic()))
+                else:
+                    board.fail(AbortError(m.node, m.step, m.reason))
             elif isinstance(m, msg.Done):
                 with board.lock:
                     board.done[m.role] = m
@@ -149,6 +156,17 @@ def run_coordinator(
     return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns)
 
 
+def _culprit(stalls: dict[str, tuple[str, int, str, float]]) -> AbortError:
+    """The stalled node: one that others wait for and that itself waits for nobody (it reported nothing);
+    else the one named in the earliest report."""
+    waited = [v for v in sorted(stalls.values(), key=lambda v: v[3])]
+    for node, step, _reason, _t in waited:
+        if node not in stalls:
+            return AbortError(node, step, f"stalled: sent nothing for step {step} within the step deadline")
+    node, step, reason, _t = waited[0]
+    return AbortError(node, step, reason)
+
+
 def _check_external(board: _Board, external: Callable[[], AbortError | None] | None) -> None:
     if external is not None:
         e = external()
@@ -201,6 +219,8 @@ def _watch(
         with board.lock:
             if len(board.done) == len(roles):
                 return
+            if board.stalls and time.monotonic() - min(v[3] for v in board.stalls.values()) > STALL_WINDOW:
+                raise _culprit(board.stalls)
             for r, when in board.lost.items():
                 if r not in board.done and time.monotonic() - when > LOST_GRACE:
                     raise AbortError(r, board.last_step.get(r, 0), "process lost (liveliness token gone)")

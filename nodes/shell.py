@@ -39,6 +39,8 @@ HELLO_PERIOD = 0.1  # s between Hello repeats until Start
 # A finished node's token may vanish before its Done arrives (different paths): wait this long for it.
 LOST_GRACE = 0.3
 FIRST_STEP_DEADLINE = 10.0  # s
+STALL = "stalled:"  # reason prefix of a stall report
+VERDICT_WAIT = 0.5  # s a node that reported a stall waits for the coordinator's verdict
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,8 @@ class _Watch:
         self.done = False
         self.start_wait = threading.Event()
         self.wake = threading.Event()  # a callback asks the watchdog to wake the stepping thread
+        self.stall_sent = 0.0  # when this node reported a stall (0: not yet)
+        self.stall: AbortError | None = None
         self.relayed = False  # the abort came from another node's Abort message
         self.finished: set[str] = set()  # roles whose Done arrived
         self.lost: dict[str, float] = {}  # role -> when its liveliness token went
@@ -106,6 +110,8 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
                 watch.finished.add(m.role)
                 return
             elif isinstance(m, msg.Abort) and m.reporter != role:
+                if m.reason.startswith(STALL) and m.reporter != "coordinator":
+                    return  # another node's stall report: the coordinator names the culprit
                 watch.relayed = watch.abort is None
                 watch.fail(m.node, m.step, m.reason)
                 watch.start_wait.set()
@@ -148,25 +154,32 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
                     ):
                         watch.fail(other, watch.step, "process lost (liveliness token gone)")
                         wake_subscriber(session, wake_key)
-                if watch.abort is None and time.monotonic() - watch.progress > watch.deadline:
-                    watch.fail(
+                now = time.monotonic()
+                if watch.abort is None and not watch.stall_sent and now - watch.progress > watch.deadline:
+                    # Report the stall; the coordinator, which hears every report, names the node that
+                    # everyone waits for but that waits for nobody (VERDICT_WAIT later, else this one).
+                    watch.stall_sent = now
+                    watch.stall = AbortError(
                         watch.waiting_for or role,
                         watch.step,
-                        f"no input within {watch.deadline:g} s (stalled)",
+                        f"{STALL} no input from {watch.waiting_for or 'the coordinator'} "
+                        f"within {watch.deadline:g} s",
                     )
-                    if watch.abort is not None and watch.abort.node != role:
-                        ctl_pub["abort"].put(
-                            codec.encode(
-                                msg.Abort(
-                                    run,
-                                    watch.step,
-                                    config.t(watch.step),
-                                    role,
-                                    watch.abort.node,
-                                    watch.abort.reason,
-                                )
+                    ctl_pub["abort"].put(
+                        codec.encode(
+                            msg.Abort(
+                                run,
+                                watch.step,
+                                config.t(watch.step),
+                                role,
+                                watch.stall.node,
+                                watch.stall.reason,
                             )
                         )
+                    )
+                if watch.stall_sent and watch.abort is None and now - watch.stall_sent > VERDICT_WAIT:
+                    assert watch.stall is not None
+                    watch.fail(watch.stall.node, watch.stall.step, watch.stall.reason)
                     wake_subscriber(session, wake_key)
 
         dog = threading.Thread(target=watchdog, name=f"{role}-watchdog", daemon=True)

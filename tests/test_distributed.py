@@ -143,3 +143,48 @@ def test_bad_input_gives_one_line_errors(tmp_path: Path) -> None:
         assert done.returncode == 2, (args, done.stderr)
         lines = done.stderr.strip().splitlines()
         assert len(lines) == 1 and "Traceback" not in done.stderr, done.stderr
+
+
+@pytest.mark.parametrize("victim", ["physical", "actuator"])
+def test_a_stalled_node_is_named_after_the_step_deadline(victim: str, tmp_path: Path) -> None:
+    run_id = f"stop-{victim}-{os.getpid()}"
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybridlab.cli",
+        "run",
+        "--system",
+        "HS1",
+        "--duration",
+        "60",
+        "--deadline",
+        "0.5",
+        "--run-id",
+        run_id,
+        "--out",
+        str(tmp_path),
+    ]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True, text=True
+    )
+    pids: dict[str, int] = {}
+    try:
+        deadline = time.monotonic() + 60
+        pids_file = tmp_path / run_id / "pids.json"
+        while not pids and time.monotonic() < deadline:
+            if pids_file.exists():
+                pids = json.loads(pids_file.read_text() or "{}")
+            time.sleep(0.05)
+        assert pids
+        time.sleep(3.0)  # well into the run
+        os.kill(pids[victim], signal.SIGSTOP)  # frozen: its sockets stay open, only the deadline sees it
+        out, err = proc.communicate(timeout=60)
+    finally:
+        for pid in pids.values():
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+    assert proc.returncode == 3, err
+    assert f": {victim}: stalled" in err.splitlines()[-1], err
