@@ -131,6 +131,10 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
     z.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="other routers")
 
+    from hybridlab.record_command import add_parsers as add_record_parsers
+
+    add_record_parsers(sub)  # record, recover, replay
+
     d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
     d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
     return ap
@@ -159,6 +163,14 @@ def main(argv: Sequence[str] | None = None) -> int:
             return {"run": rc.run_command, "node": rc.node_command, "router": rc.router_command}[
                 args.command
             ](args)
+        if args.command in ("record", "recover", "replay"):
+            from hybridlab import record_command as rec
+
+            return {
+                "record": rec.record_command,
+                "recover": rec.recover_command,
+                "replay": rec.replay_command,
+            }[args.command](args)
         from hybridlab.mechanics.derive import main as derive_main
 
         return derive_main(["--out", str(args.out)] if args.out else [])

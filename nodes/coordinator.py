@@ -59,10 +59,12 @@ def run_coordinator(
     peer_mode: bool = True,
     progress: Progress | None = None,
     external: Callable[[], AbortError | None] | None = None,
+    on_abort: Callable[[AbortError], None] | None = None,
 ) -> Trajectory:
     """Coordinate one run; returns the sampled trajectory or raises AbortError naming node and step.
 
-    `external` is polled for a failure noticed outside zenoh (the launcher's view of its children).
+    `external` is polled for a failure noticed outside zenoh (the launcher's view of its children);
+    `on_abort` is called with the verdict before the abort is sent and the session closes.
     """
     run, roles = config.run_id, plan_of(config.system).roles
     board = _Board(states={r: {} for r in roles})
@@ -132,6 +134,8 @@ def run_coordinator(
             _watch(config, roles, board, progress, external, lambda: start_pub.put(start))
             wall = time.perf_counter() - started
         except AbortError as e:
+            if on_abort is not None:
+                on_abort(e)
             abort_pub.put(codec.encode(msg.Abort(run, e.step, config.t(e.step), ROLE, e.node, e.reason)))
             time.sleep(0.05)  # let the abort reach every node before this session closes
             raise

@@ -92,8 +92,16 @@ def launch(
                     )
             return None
 
+        def on_abort(e: AbortError) -> None:
+            stuck = children.get(e.node)
+            if stuck is not None and stuck.poll() is None and "stalled" in e.reason:
+                # A frozen process cannot exit by itself, and closing sessions linked to it waits on
+                # it: end it now, before anyone closes.
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(stuck.pid, signal.SIGKILL)
+
         trajectory = run_coordinator(
-            coord_conf, config, peer_mode=not connect, progress=progress, external=external
+            coord_conf, config, peer_mode=not connect, progress=progress, external=external, on_abort=on_abort
         )
         codes = _reap(children)
         failed = {r: c for r, c in codes.items() if c != 0}

@@ -117,7 +117,11 @@ class RunWriter:
         self.written = 0
         self.rejected = 0
         self._finished = False
-        self._guard(lambda: self._writer.start(profile="", library=f"hybridlab/{versions()['hybridlab']} {LIBRARY_IDENTIFIER}"))
+        self._guard(
+            lambda: self._writer.start(
+                profile="", library=f"hybridlab/{versions()['hybridlab']} {LIBRARY_IDENTIFIER}"
+            )
+        )
 
     def _guard(self, action: Any) -> Any:
         try:
@@ -166,7 +170,9 @@ class RunWriter:
             self._channels[key] = channel
         return channel
 
-    def write(self, key: str, kind: str, data: bytes, log_time: int, publish_time: int, sequence: int) -> None:
+    def write(
+        self, key: str, kind: str, data: bytes, log_time: int, publish_time: int, sequence: int
+    ) -> None:
         """One valid message of `kind` received on `key` (the payload as it travelled)."""
         channel = self._channels.get(key)
         if channel is None:
@@ -240,7 +246,9 @@ def copy_records(
         }
         n = 0
         for msg in messages:
-            writer.add_message(channel_ids[msg.channel_id], msg.log_time, msg.data, msg.publish_time, msg.sequence)
+            writer.add_message(
+                channel_ids[msg.channel_id], msg.log_time, msg.data, msg.publish_time, msg.sequence
+            )
             n += 1
         writer.finish()
     except OSError as e:

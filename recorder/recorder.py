@@ -20,7 +20,8 @@ How it stays off the critical path and never silently loses a message:
 
 The recorder declares the liveliness token keys.alive(run_id, "recorder") after its subscriber, so a
 coordinator that sees the token knows the recorder is subscribed. It stops, finishing the file
-cleanly, when every role listed in the run's Start message has sent Done, on the first Abort (then
+cleanly, when every role listed in the run's Start message (or, before a Start arrives, in the
+configuration's plan) has sent Done, on the first Abort (then
 with a metadata record "abort": node, step, t, reason, reporter), when `stop` is set, or after
 `startup_timeout` seconds without any message (RunError if nothing at all was received).
 """
@@ -75,7 +76,9 @@ class RecordStats:
 
     def line(self) -> str:
         """One line for the command line."""
-        extra = f", abort: {self.abort.node} at step {self.abort.step}: {self.abort.reason}" if self.abort else ""
+        extra = (
+            f", abort: {self.abort.node} at step {self.abort.step}: {self.abort.reason}" if self.abort else ""
+        )
         return (
             f"recorded {self.written} messages on {len(self.channels)} channels of run {self.run_id} to "
             f"{self.path} ({self.bytes / 1024:.0f} KiB, {self.seconds:.2f} s; received {self.received}, "
@@ -83,14 +86,15 @@ class RecordStats:
         )
 
 
-def parse_config_json(config_json: str | None, run_id: str) -> tuple[str, int | None]:
-    """(config hash, state_every) of a run configuration JSON; ("", None) without one.
+def parse_config_json(config_json: str | None, run_id: str) -> tuple[str, int | None, tuple[str, ...]]:
+    """(config hash, state_every, roles) of a run configuration JSON; ("", None, ()) without one.
 
     ConfigError if it is not a valid RunConfig or names another run.
     """
     if config_json is None:
-        return "", None
+        return "", None, ()
     from hybridlab.nodes.config import RunConfig
+    from hybridlab.nodes.plan import plan_of
 
     try:
         data = json.loads(config_json)
@@ -99,17 +103,19 @@ def parse_config_json(config_json: str | None, run_id: str) -> tuple[str, int | 
     config = RunConfig.from_dict(data)
     if config.run_id != run_id:
         raise ConfigError(f"run configuration is of run {config.run_id!r}, not {run_id!r}")
-    return config.hash(), config.state_every
+    return config.hash(), config.state_every, tuple(plan_of(config.system).roles)
 
 
 class _Tracker:
     """Per-channel step checks and the run's control state (Start roles, Done, Abort)."""
 
-    def __init__(self, stats: RecordStats, state_every: int | None) -> None:
+    def __init__(self, stats: RecordStats, state_every: int | None, roles: tuple[str, ...]) -> None:
         self.stats = stats
         self.state_every = state_every
         self.next: dict[str, int] = {}
-        self.roles: set[str] | None = None
+        # the roles whose Done ends the run: the Start message's, or the configuration's until then
+        # (a recorder that joined after Start still ends with the run)
+        self.roles: set[str] | None = set(roles) if roles else None
         self.done: set[str] = set()
 
     def see(self, key: str, m: msg.Message) -> None:
@@ -130,7 +136,10 @@ class _Tracker:
             self.roles = set(m.roles)
             self.stats.roles = m.roles
             if self.stats.config_hash and m.config_hash != self.stats.config_hash:
-                warning = f"Start carries config hash {m.config_hash}, the recorded config has {self.stats.config_hash}"
+                warning = (
+                    f"Start carries config hash {m.config_hash}, "
+                    f"the recorded config has {self.stats.config_hash}"
+                )
                 if warning not in self.stats.warnings:
                     self.stats.warnings.append(warning)
                     log.warning(warning)
@@ -170,10 +179,10 @@ def record(
     keys.validate_name("run id", run_id)
     if not (startup_timeout > 0):
         raise ConfigError(f"startup timeout {startup_timeout!r} must be a positive number of seconds")
-    config_hash, state_every = parse_config_json(config_json, run_id)
+    config_hash, state_every, roles = parse_config_json(config_json, run_id)
     path = Path(path)
     stats = RecordStats(path=path, run_id=run_id, config_hash=config_hash)
-    tracker = _Tracker(stats, state_every)
+    tracker = _Tracker(stats, state_every, roles)
     writer = RunWriter(path, chunk_size=chunk_size)
     started = time.monotonic()
     try:
@@ -198,7 +207,13 @@ def record(
             a = stats.abort
             writer.add_metadata(
                 "abort",
-                {"node": a.node, "step": str(a.step), "t": repr(a.t), "reason": a.reason, "reporter": a.reporter},
+                {
+                    "node": a.node,
+                    "step": str(a.step),
+                    "t": repr(a.t),
+                    "reason": a.reason,
+                    "reporter": a.reporter,
+                },
             )
         stats.done = tuple(sorted(tracker.done))
         stats.written, stats.rejected = writer.written, writer.rejected
