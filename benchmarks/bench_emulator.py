@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-RING = r'''
+RING = r"""
 import sys, time, zenoh
 from hybridlab.interface.transport import zenoh_config, declare_publisher, is_matching
 me, n, steps = int(sys.argv[1]), 3, int(sys.argv[2])
@@ -40,7 +40,7 @@ with zenoh.open(conf) as s:
             pub.put(payload)
     if me == 0:
         print(steps / (time.perf_counter() - t0))
-'''
+"""
 
 
 def bare_ring(steps: int) -> float:
@@ -48,8 +48,16 @@ def bare_ring(steps: int) -> float:
 
     eps = ",".join(free_tcp_endpoint() for _ in range(3))
     env = os.environ | low_latency_runtime_env()
-    procs = [subprocess.Popen([sys.executable, "-c", RING, str(i), str(steps), eps], stdout=subprocess.PIPE,
-                              text=True, env=env, start_new_session=True) for i in (1, 2, 0)]
+    procs = [
+        subprocess.Popen(
+            [sys.executable, "-c", RING, str(i), str(steps), eps],
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+            start_new_session=True,
+        )
+        for i in (1, 2, 0)
+    ]
     try:
         out = procs[-1].communicate(timeout=120)[0]
     finally:
@@ -73,17 +81,23 @@ def main() -> None:
     cfg = RunConfig(run_id=f"bench-{os.getpid()}", system=args.system, duration=args.duration)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        res = launch(cfg, Path(tmp))
+        res = launch(cfg, Path(tmp))  # with the MCAP recorder attached
         total = time.perf_counter() - t0
+        mcap = (res.run_dir / "run.mcap").stat().st_size
+        bare = launch(cfg.with_changes(run_id=f"bench-{os.getpid()}-bare"), Path(tmp), record=False)
     dist = cfg.steps / res.trajectory.wall_time
+    dist_bare = cfg.steps / bare.trajectory.wall_time
     one = run_inprocess(cfg)
     ring = bare_ring(cfg.steps)
     print(f"{args.system}, {cfg.steps} steps of dt = {cfg.dt:g} s")
-    print(f"distributed lockstep   {dist:8,.0f} steps/s  (wall {res.trajectory.wall_time:.2f} s; "
-          f"{total:.1f} s with start-up)")
+    print(
+        f"distributed lockstep   {dist:8,.0f} steps/s  with the recorder (wall {res.trajectory.wall_time:.2f} s; "
+        f"{total:.1f} s with start-up; MCAP {mcap / cfg.steps:.0f} bytes/step)"
+    )
+    print(f"  without the recorder {dist_bare:8,.0f} steps/s")
     print(f"same steps in-process  {cfg.steps / one.wall_time:8,.0f} steps/s  (physics only)")
     print(f"bare 3-process ring    {ring:8,.0f} steps/s  (transport only)")
-    print(f"distributed / bare ring = {dist / ring:.2f}")
+    print(f"distributed (recorded) / bare ring = {dist / ring:.2f}")
 
 
 if __name__ == "__main__":

@@ -119,6 +119,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="use the zenoh router(s) at this endpoint instead of the embedded peer mesh",
     )
     r.add_argument("--out", type=Path, default=Path("runs"), help="output directory (runs/)")
+    r.add_argument("--no-record", action="store_true", help="run without the MCAP recorder")
 
     n = sub.add_parser("node", help="one lab role as this process (for other machines, docker-compose)")
     n.add_argument("role", help="computational, actuator, physical or coordinator")

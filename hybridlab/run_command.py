@@ -129,7 +129,7 @@ def run_command(args: argparse.Namespace) -> int:
         flush=True,
     )
     try:
-        res = launch(config, args.out, connect=args.connect or None, progress=bar)
+        res = launch(config, args.out, connect=args.connect or None, progress=bar, record=not args.no_record)
     except AbortError as e:
         bar.close()
         print(f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}", file=sys.stderr)
@@ -138,7 +138,8 @@ def run_command(args: argparse.Namespace) -> int:
     traj = res.trajectory
     print(summary(config, traj))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
-    print(f"saved {res.run_dir}")
+    mcap = res.run_dir / "run.mcap"
+    print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))
     return 0
 
 

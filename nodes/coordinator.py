@@ -60,11 +60,13 @@ def run_coordinator(
     progress: Progress | None = None,
     external: Callable[[], AbortError | None] | None = None,
     on_abort: Callable[[AbortError], None] | None = None,
+    listeners: tuple[str, ...] = (),
 ) -> Trajectory:
     """Coordinate one run; returns the sampled trajectory or raises AbortError naming node and step.
 
     `external` is polled for a failure noticed outside zenoh (the launcher's view of its children);
-    `on_abort` is called with the verdict before the abort is sent and the session closes.
+    `on_abort` is called with the verdict before the abort is sent and the session closes; Start waits
+    for the liveliness token of every role in `listeners` (the recorder), so they miss nothing.
     """
     run, roles = config.run_id, plan_of(config.system).roles
     board = _Board(states={r: {} for r in roles})
@@ -127,7 +129,7 @@ def run_coordinator(
         start_pub = declare_publisher(session, keys.control(run, "start"))
         abort_pub = declare_publisher(session, keys.control(run, "abort", ROLE))
         try:
-            _barrier(session, config, roles, board, peer_mode, external)
+            _barrier(session, config, roles, board, peer_mode, external, listeners)
             start = codec.encode(msg.Start(run_id=run, config_hash=config.hash(), roles=roles))
             start_pub.put(start)
             started = time.perf_counter()
@@ -187,22 +189,30 @@ def _barrier(
     board: _Board,
     peer_mode: bool,
     external: Callable[[], AbortError | None] | None,
+    listeners: tuple[str, ...] = (),
 ) -> None:
+    """Wait for every role's Hello and for the liveliness token of every listener (the recorder); in
+    peer mode also until every node is linked to every other process (nodes, coordinator, listeners)."""
     deadline = time.monotonic() + config.startup_timeout
     me = str(session.info.zid())
     while True:
         _check_external(board, external)
         with board.lock:
             hellos = dict(board.hellos)
-        if len(hellos) == len(roles):
+        listening = all(r in board.alive for r in listeners)
+        if len(hellos) == len(roles) and listening:
             zids = {h.zid for h in hellos.values()} | {me}
-            linked = (not peer_mode) or all(zids - {h.zid} <= set(h.peers) for h in hellos.values())
+            others = len(roles) + len(listeners)  # the other nodes, the coordinator, the listeners
+            linked = (not peer_mode) or all(
+                zids - {h.zid} <= set(h.peers) and len(h.peers) >= others for h in hellos.values()
+            )
             if linked:
                 return
         if time.monotonic() > deadline:
-            absent = [r for r in roles if r not in hellos] or [r for r in roles if r in hellos]
-            what = "never said hello" if len(hellos) < len(roles) else "not linked to every other node"
-            raise AbortError(absent[0], 0, f"{what} within {config.startup_timeout:g} s")
+            absent = [r for r in roles if r not in hellos] or [r for r in listeners if r not in board.alive]
+            if absent:
+                raise AbortError(absent[0], 0, f"never joined the run within {config.startup_timeout:g} s")
+            raise AbortError(roles[0], 0, f"not linked to every process within {config.startup_timeout:g} s")
         board.changed.wait(0.05)
         board.changed.clear()
 

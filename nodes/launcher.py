@@ -46,34 +46,71 @@ def node_command(
     return cmd
 
 
+def recorder_command(
+    run_id: str, path: Path, config_path: Path, *, listen: list[str], connect: list[str], mode: str
+) -> list[str]:
+    cmd = [
+        sys.executable,
+        "-m",
+        "hybridlab.cli",
+        "record",
+        "--run-id",
+        run_id,
+        "--out",
+        str(path),
+        "--config",
+        str(config_path),
+        "--mode",
+        mode,
+    ]
+    for e in listen:
+        cmd += ["--listen", e]
+    for e in connect:
+        cmd += ["--connect", e]
+    return cmd
+
+
 def launch(
-    config: RunConfig, out: Path, *, connect: list[str] | None = None, progress: Progress | None = None
+    config: RunConfig,
+    out: Path,
+    *,
+    connect: list[str] | None = None,
+    progress: Progress | None = None,
+    record: bool = True,
 ) -> LaunchResult:
-    """Start every role of `config` as a process, coordinate the run, and end every process."""
+    """Start every role of `config` as a process (and the MCAP recorder, writing run_dir/run.mcap),
+    coordinate the run, and end every process."""
     run_dir = out / config.run_id
     config_path = run_dir / "config.json"
     config.save(config_path)
     roles = plan_of(config.system).roles
+    procs = (*roles, "recorder") if record else roles
     if connect:
         mode = "client"
-        endpoints = {r: ([], list(connect)) for r in roles}
+        endpoints = {r: ([], list(connect)) for r in procs}
         coord_conf = zenoh_config(mode="client", connect=connect)
     else:
         mode = "peer"
-        listen = {r: free_tcp_endpoint() for r in (*roles, "coordinator")}
-        endpoints = {r: ([listen[r]], [listen[o] for o in listen if o != r]) for r in roles}
+        listen = {r: free_tcp_endpoint() for r in (*procs, "coordinator")}
+        endpoints = {r: ([listen[r]], [listen[o] for o in listen if o != r]) for r in procs}
         coord_conf = zenoh_config(
-            mode="peer", listen=[listen["coordinator"]], connect=[listen[o] for o in roles]
+            mode="peer", listen=[listen["coordinator"]], connect=[listen[o] for o in procs]
         )
     env = os.environ | low_latency_runtime_env()
     children: dict[str, subprocess.Popen[bytes]] = {}
     logs = {}
     try:
-        for r in roles:
+        for r in procs:  # the recorder last: it connects to endpoints that are already listening
             lst, con = endpoints[r]
             logs[r] = open(run_dir / f"{r}.log", "wb")  # noqa: SIM115 - closed in finally
+            if r == "recorder":
+                command = recorder_command(
+                    config.run_id, run_dir / "run.mcap", config_path, listen=lst, connect=con, mode=mode
+                )
+            else:
+                command = node_command(r, config_path, listen=lst, connect=con, mode=mode)
             children[r] = subprocess.Popen(
-                node_command(r, config_path, listen=lst, connect=con, mode=mode),
+                command,
                 stdin=subprocess.DEVNULL,
                 stdout=logs[r],
                 stderr=subprocess.STDOUT,
@@ -101,7 +138,13 @@ def launch(
                     os.killpg(stuck.pid, signal.SIGKILL)
 
         trajectory = run_coordinator(
-            coord_conf, config, peer_mode=not connect, progress=progress, external=external, on_abort=on_abort
+            coord_conf,
+            config,
+            peer_mode=not connect,
+            progress=progress,
+            external=external,
+            on_abort=on_abort,
+            listeners=("recorder",) if record else (),
         )
         codes = _reap(children)
         failed = {r: c for r, c in codes.items() if c != 0}

@@ -207,20 +207,37 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
 
 
 SPIN = float(os.environ.get("HYBRIDLAB_SPIN", "0.01"))  # s to poll (yielding the CPU) before blocking
+NAP = float(os.environ.get("HYBRIDLAB_NAP", "0"))  # fraction of the usual wait slept before polling
 
 
-def _next_sample(inbox: Any) -> Any:
-    """The next input: polled for up to SPIN seconds, yielding the CPU between polls, then a blocking
-    receive. A process that sleeps in recv() is woken from an idle CPU at ~100 us a hop on this kind of
-    machine; one that polls with sched_yield() stays awake and gives way to the node that computes."""
-    if SPIN > 0:
-        end = time.perf_counter() + SPIN
-        while time.perf_counter() < end:
-            sample = inbox.try_recv()
-            if sample is not None:
-                return sample
-            os.sched_yield()
-    return inbox.recv()
+class _Receiver:
+    """The next input: first a nap of NAP times the usual wait (a moving average), then polling for up
+    to SPIN seconds, yielding the CPU between polls, then a blocking receive.
+
+    A process that sleeps in recv() is woken from an idle CPU at ~100 us a hop on this kind of machine;
+    one that polls stays awake, but a poller that is not next in line steals the core of the node that
+    computes. Napping through the part of the wait in which the input cannot come yet does neither."""
+
+    def __init__(self, inbox: Any) -> None:
+        self.inbox = inbox
+        self.usual = 0.0
+
+    def next(self) -> Any:
+        start = time.perf_counter()
+        sample = self.inbox.try_recv()
+        if sample is None and SPIN > 0:
+            if NAP > 0 and self.usual > 2e-4:
+                time.sleep(NAP * self.usual)
+            end = time.perf_counter() + SPIN
+            while sample is None and time.perf_counter() < end:
+                sample = self.inbox.try_recv()
+                if sample is None:
+                    os.sched_yield()
+        if sample is None:
+            sample = self.inbox.recv()
+        waited = time.perf_counter() - start
+        self.usual = 0.9 * self.usual + 0.1 * min(waited, 0.01)
+        return sample
 
 
 def _lockstep(
@@ -271,6 +288,7 @@ def _lockstep(
     # role has sent its step-0 state): a longer deadline for it, the step deadline from then on.
     watch.deadline = max(FIRST_STEP_DEADLINE, config.step_deadline)
     watch.progress = time.monotonic()
+    receiver = _Receiver(inbox)
     pending: dict[Signal, dict[int, np.ndarray]] = {s: {} for s in node.inputs}
     by_key = {keys.signal(run, s.producer, s.consumer, s.kind): s for s in node.inputs}
     next_index: dict[Signal, int] = {s: 0 for s in node.inputs}
@@ -281,7 +299,7 @@ def _lockstep(
             if not missing:
                 return {s: pending[s].pop(i) for s, i in needed.items()}
             watch.waiting_for = missing[0].producer
-            sample = _next_sample(inbox)
+            sample = receiver.next()
             if watch.abort is not None:
                 raise watch.abort
             key = str(sample.key_expr)

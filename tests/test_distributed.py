@@ -178,7 +178,7 @@ def test_a_stalled_node_is_named_after_the_step_deadline(victim: str, tmp_path: 
         assert pids
         time.sleep(3.0)  # well into the run
         os.kill(pids[victim], signal.SIGSTOP)  # frozen: its sockets stay open, only the deadline sees it
-        out, err = proc.communicate(timeout=60)
+        _out, err = proc.communicate(timeout=60)
     finally:
         for pid in pids.values():
             if _alive(pid):
@@ -188,3 +188,26 @@ def test_a_stalled_node_is_named_after_the_step_deadline(victim: str, tmp_path: 
             proc.wait(10)
     assert proc.returncode == 3, err
     assert f": {victim}: stalled" in err.splitlines()[-1], err
+
+
+def test_two_runs_of_one_config_give_identical_payload_sequences(tmp_path: Path) -> None:
+    """Recorded by the MCAP recorder the launcher starts: every signal and state channel carries the
+    same bytes, message for message, in two runs of one configuration."""
+    from hybridlab.recorder.reader import read_run
+
+    cfg = RunConfig(run_id=f"twice-{os.getpid()}", system="HS3", duration=0.1)
+    payloads = []
+    for i in range(2):
+        res = launch(cfg, tmp_path / str(i))
+        rec = read_run(res.run_dir / "run.mcap")
+        payloads.append(
+            {
+                topic: [m.data for m in sorted(ms, key=lambda m: m.step)]
+                for topic, ms in rec.messages.items()
+                if "/sig/" in topic or "/state/" in topic
+            }
+        )
+    assert payloads[0].keys() == payloads[1].keys() and len(payloads[0]) == 6 + 3
+    for topic, seq in payloads[0].items():
+        assert len(seq) == (cfg.steps + 1 if "/sig/" in topic else cfg.steps // cfg.state_every + 1)
+        assert seq == payloads[1][topic], topic
