@@ -62,6 +62,7 @@ def record_command(args: argparse.Namespace) -> int:
         stop=stop,
         startup_timeout=args.timeout,
         ready=ready,
+        all_keys=args.all_keys,
     )
     print(stats.line(), flush=True)
     return EXIT_ABORTED if stats.reason == "abort" else 0
@@ -151,6 +152,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
         type=positive("--timeout"),
         default=60.0,
         help="stop after this long without a message (60 s)",
+    )
+    r.add_argument(
+        "--all-keys",
+        action="store_true",
+        help="subscribe to every key as sent (a replay) instead of the nodes' batches for the recorder",
     )
     zenoh_args(r)
 

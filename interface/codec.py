@@ -227,7 +227,36 @@ def _enc_done(msg: m.Done) -> Any:
     )
 
 
+def _enc_batch(msg: m.Batch) -> Any:
+    run_id, step, t = _header(msg)
+    if len(msg.keys) != len(msg.payloads) or not msg.keys:
+        raise ConfigError(
+            f"batch of {len(msg.keys)} keys and {len(msg.payloads)} payloads (expected equal, > 0)"
+        )
+    pb = _PB["batch"](run_id=run_id, step=step, t=t, role=_name("role", msg.role))
+    add = pb.entries.add
+    for key, payload in zip(msg.keys, msg.payloads, strict=True):
+        if not isinstance(key, str) or not key.startswith(f"hybridlab/{run_id}/"):
+            raise ConfigError(f"batch entry key {key!r} is not a key of run {run_id!r}")
+        add(key=key, payload=bytes(payload))
+    return pb
+
+
+def _dec_batch(pb: Any) -> m.Batch:
+    msg = m.Batch(
+        pb.run_id,
+        pb.step,
+        pb.t,
+        pb.role,
+        tuple(e.key for e in pb.entries),
+        tuple(e.payload for e in pb.entries),
+    )
+    _enc_batch(msg)  # the same checks
+    return msg
+
+
 _ENCODERS: dict[type, Callable[[Any], Any]] = {
+    m.Batch: _enc_batch,
     m.Command: _enc_signal,
     m.Achieved: _enc_signal,
     m.MeasuredForce: _enc_signal,
@@ -308,6 +337,7 @@ _DECODERS: dict[str, Callable[[Any], Any]] = {
     "done": lambda pb: _checked(
         _enc_done, m.Done(pb.run_id, pb.step, pb.t, pb.role, pb.wall_time, pb.overruns)
     ),
+    "batch": _dec_batch,
 }
 
 

@@ -82,6 +82,18 @@ def control_all(run_id: str) -> str:
     return f"{ROOT}/{run_id}/ctl/**"
 
 
+def log(run_id: str, role: str) -> str:
+    """Where `role` sends its Batch of recent messages for the recorder."""
+    validate_name("run id", run_id)
+    validate_name("role", role)
+    return f"{ROOT}/{run_id}/log/{role}"
+
+
+def log_all(run_id: str) -> str:
+    validate_name("run id", run_id)
+    return f"{ROOT}/{run_id}/log/*"
+
+
 def alive(run_id: str, role: str) -> str:
     """The liveliness token key of a role."""
     validate_name("run id", run_id)
@@ -138,11 +150,13 @@ def parse(key: str) -> ParsedKey:
             verb = _choice("control verb", rest[0], VERBS)
             role = validate_name("role", rest[1]) if len(rest) == 2 else None
             return ParsedKey(run_id, "ctl", verb, role=role)
+        if category == "log" and len(rest) == 1:
+            return ParsedKey(run_id, "log", "batch", role=validate_name("role", rest[0]))
         if category == "alive" and len(rest) == 1:
             return ParsedKey(run_id, "alive", None, role=validate_name("role", rest[0]))
         raise ConfigError(
             f"unknown layout {'/'.join(parts[2:])!r} (expected sig/PRODUCER/CONSUMER/KIND, state/ROLE, "
-            "ctl/VERB[/ROLE] or alive/ROLE)"
+            "ctl/VERB[/ROLE], log/ROLE or alive/ROLE)"
         )
     except ConfigError as exc:
         raise ConfigError(f"key {key!r} is not a hybridlab key: {exc}") from None

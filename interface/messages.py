@@ -206,10 +206,31 @@ class Done:
     __eq__ = _eq
 
 
-Message = Command | Achieved | MeasuredForce | NodeState | Hello | Start | Abort | Done
+@dataclass(frozen=True, slots=True, eq=False)
+class Batch:
+    """What one node published over its last steps, sent to the recorder off the critical path.
+
+    keys[i] and payloads[i] are the key and the bytes of a message exactly as sent (signals and states);
+    step and t are those of the last step covered. One put per batch instead of a second subscriber on
+    every key keeps the recorder from slowing the lockstep (MEASURED.md: a 4th subscriber halves a ring).
+    """
+
+    KIND: ClassVar[str] = "batch"
+
+    run_id: str
+    step: int
+    t: float
+    role: str
+    keys: tuple[str, ...]
+    payloads: tuple[bytes, ...]
+
+    __eq__ = _eq
+
+
+Message = Command | Achieved | MeasuredForce | NodeState | Hello | Start | Abort | Done | Batch
 SIGNALS: tuple[type[Command] | type[Achieved] | type[MeasuredForce], ...] = (Command, Achieved, MeasuredForce)
 
 #: kind -> message class
 KINDS: dict[str, type[Message]] = {
-    cls.KIND: cls for cls in (Command, Achieved, MeasuredForce, NodeState, Hello, Start, Abort, Done)
+    cls.KIND: cls for cls in (Command, Achieved, MeasuredForce, NodeState, Hello, Start, Abort, Done, Batch)
 }

@@ -22,6 +22,7 @@ FILE_NAME = "hybridlab/interface/v1.proto"
 PACKAGE = "hybridlab.v1"
 
 _F = descriptor_pb2.FieldDescriptorProto
+_BYTES = _F.TYPE_BYTES
 _STRING, _UINT64, _UINT32, _INT64, _DOUBLE, _MESSAGE = (
     _F.TYPE_STRING,
     _F.TYPE_UINT64,
@@ -74,6 +75,8 @@ _MESSAGES: dict[str, tuple[tuple[str, int, Any, bool], ...]] = {
         ("wall_time", 41, _DOUBLE, False),
         ("overruns", 42, _UINT64, False),
     ),
+    "LogEntry": (("key", 1, _STRING, False), ("payload", 2, _BYTES, False)),
+    "Batch": (*_HEADER, ("role", 50, _STRING, False), ("entries", 51, "LogEntry", True)),
 }
 
 #: message kind (the KIND of hybridlab.interface.messages) -> protobuf message name
@@ -86,6 +89,7 @@ MESSAGE_NAMES: dict[str, str] = {
     "start": "Start",
     "abort": "Abort",
     "done": "Done",
+    "batch": "Batch",
 }
 
 

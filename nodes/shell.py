@@ -210,6 +210,35 @@ SPIN = float(os.environ.get("HYBRIDLAB_SPIN", "0.01"))  # s to poll (yielding th
 NAP = float(os.environ.get("HYBRIDLAB_NAP", "0"))  # fraction of the usual wait slept before polling
 
 
+BATCH_STEPS = 50  # steps of messages a node sends the recorder in one Batch
+
+
+class _Log:
+    """Every message a node sends, batched for the recorder (`keys.log`): one put per BATCH_STEPS steps
+    instead of a second subscriber on every lockstep key."""
+
+    def __init__(self, session: zenoh.Session, config: RunConfig, role: str) -> None:
+        self.pub = declare_publisher(session, keys.log(config.run_id, role))
+        self.config, self.role = config, role
+        self.keys: list[str] = []
+        self.payloads: list[bytes] = []
+        self.step = 0
+
+    def add(self, key: str, data: bytes, step: int) -> None:
+        self.keys.append(key)
+        self.payloads.append(data)
+        self.step = step
+
+    def flush(self) -> None:
+        if self.keys:
+            c = self.config
+            batch = msg.Batch(
+                c.run_id, self.step, c.t(self.step), self.role, tuple(self.keys), tuple(self.payloads)
+            )
+            self.pub.put(codec.encode(batch))
+            self.keys, self.payloads = [], []
+
+
 class _Receiver:
     """The next input: first a nap of NAP times the usual wait (a moving average), then polling for up
     to SPIN seconds, yielding the CPU between polls, then a blocking receive.
@@ -325,41 +354,56 @@ def _lockstep(
             pending[sig][m.step] = np.asarray(m.values)
             watch.progress = time.monotonic()
 
+    out_keys = {sig: keys.signal(run, sig.producer, sig.consumer, sig.kind) for sig in node.outputs}
+    state_key = keys.state(run, role)
+    outbox = _Log(session, config, role)
+
     def publish(k: int, rows: Rows) -> None:
         t = config.t(k)
         for s, v in rows.items():
-            pubs[s].put(codec.encode(SIGNAL_TYPES[s.kind](run, k, t, s.joints, v)))
+            data = codec.encode(SIGNAL_TYPES[s.kind](run, k, t, s.joints, v))
+            pubs[s].put(data)
+            outbox.add(out_keys[s], data, k)
 
     def publish_state(k: int) -> None:
         if k % config.state_every == 0:
-            state_pub.put(codec.encode(msg.NodeState(run, k, config.t(k), role, node.state())))
+            data = codec.encode(msg.NodeState(run, k, config.t(k), role, node.state()))
+            state_pub.put(data)
+            outbox.add(state_key, data, k)
+        if k % BATCH_STEPS == 0 or k == config.steps:
+            outbox.flush()
 
     start = time.perf_counter()
-    stages = [(i, node.stage_inputs(i)) for i in node.stages]
-    for i, ins in stages:
-        publish(0, node.initial_stage(i, receive({s: 0 for s in ins if not s.lagged})))
-    publish_state(0)
-    overruns = 0
-    pace = config.realtime and role == node.plan.stages[0].role
-    for k in range(config.steps):
-        watch.step = k
+    try:
+        stages = [(i, node.stage_inputs(i)) for i in node.stages]
         for i, ins in stages:
-            rows_in = receive({s: (k if s.lagged else k + 1) for s in ins})
-            watch.progress = time.monotonic()
-            try:
-                rows = node.step_stage(k, i, rows_in)
-            except RunError as e:  # e.g. a diverged state: the whole run stops, this node named
-                raise AbortError(role, k, str(e)) from None
-            if pace and i == stages[0][0]:
-                lag = start + (k + 1) * config.dt - time.perf_counter()
-                if lag > 0:
-                    time.sleep(lag)
-                else:
-                    overruns += 1
-            publish(k + 1, rows)
-        publish_state(k + 1)
-        if k == 1:
-            watch.deadline = config.step_deadline
+            publish(0, node.initial_stage(i, receive({s: 0 for s in ins if not s.lagged})))
+        publish_state(0)
+        overruns = 0
+        pace = config.realtime and role == node.plan.stages[0].role
+        for k in range(config.steps):
+            watch.step = k
+            for i, ins in stages:
+                rows_in = receive({s: (k if s.lagged else k + 1) for s in ins})
+                watch.progress = time.monotonic()
+                try:
+                    rows = node.step_stage(k, i, rows_in)
+                except RunError as e:  # e.g. a diverged state: the whole run stops, this node named
+                    raise AbortError(role, k, str(e)) from None
+                if pace and i == stages[0][0]:
+                    lag = start + (k + 1) * config.dt - time.perf_counter()
+                    if lag > 0:
+                        time.sleep(lag)
+                    else:
+                        overruns += 1
+                publish(k + 1, rows)
+            publish_state(k + 1)
+            if k == 1:
+                watch.deadline = config.step_deadline
+    except AbortError:
+        with contextlib.suppress(zenoh.ZError):  # the recorder keeps what was sent up to the fault
+            outbox.flush()
+        raise
     wall = time.perf_counter() - start
     watch.done = True
     ctl_pub["done"].put(

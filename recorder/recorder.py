@@ -167,6 +167,7 @@ def record(
     startup_timeout: float = 60.0,
     ready: threading.Event | None = None,
     chunk_size: int = CHUNK_SIZE,
+    all_keys: bool = False,
 ) -> RecordStats:
     """Record every message of run `run_id` into the MCAP file `path` until the run ends.
 
@@ -192,17 +193,22 @@ def record(
         except zenoh.ZError as e:
             raise RunError(f"recorder cannot open a zenoh session: {e}") from None
         with session:
-            sub = session.declare_subscriber(
-                keys.everything(run_id), zenoh.handlers.FifoChannel(QUEUE_CAPACITY)
+            # The nodes batch their signals and states on log/ROLE for the recorder (off the critical
+            # path); control messages come as sent. all_keys: every key as sent (a replay, a foreign
+            # publisher), at the cost of being a second subscriber of every lockstep message.
+            exprs = (
+                [keys.everything(run_id)] if all_keys else [keys.log_all(run_id), keys.control_all(run_id)]
             )
+            subs = [session.declare_subscriber(e, zenoh.handlers.FifoChannel(QUEUE_CAPACITY)) for e in exprs]
             token = session.liveliness().declare_token(keys.alive(run_id, ROLE))
             if ready is not None:
                 ready.set()
             try:
-                _drain(sub, writer, stats, tracker, stop, startup_timeout, run_id)
+                _drain(subs, writer, stats, tracker, stop, startup_timeout, run_id)
             finally:
                 token.undeclare()
-                sub.undeclare()
+                for sub in subs:
+                    sub.undeclare()
         if stats.abort is not None:
             a = stats.abort
             writer.add_metadata(
@@ -246,7 +252,7 @@ def record(
 
 
 def _drain(
-    sub: zenoh.Subscriber,  # type: ignore[type-arg]
+    subs: list[zenoh.Subscriber],  # type: ignore[type-arg]
     writer: RunWriter,
     stats: RecordStats,
     tracker: _Tracker,
@@ -261,12 +267,15 @@ def _drain(
     ended_at: float | None = None
     while True:
         got = 0
-        while got < BATCH:
-            sample = sub.try_recv()
-            if sample is None:
-                break
-            got += 1
-            _take(sample, writer, stats, tracker, kinds, warned, run_id)
+        for sub in subs:
+            n = 0
+            while n < BATCH:
+                sample = sub.try_recv()
+                if sample is None:
+                    break
+                n += 1
+                _take(sample, writer, stats, tracker, kinds, warned, run_id)
+            got += n
         now = time.monotonic()
         if got:
             last = now
@@ -300,6 +309,36 @@ def _take(
     now = time.time_ns()
     key = str(sample.key_expr)
     data = sample.payload.to_bytes()
+    if "/log/" in key:  # a node's Batch: every message in it as if it had come on its own key
+        try:
+            batch = codec.decode("batch", data)
+            if batch.run_id != run_id or keys.parse(key).kind != "batch":
+                raise CodecError(f"batch of run {batch.run_id!r} on {key!r}")
+        except (CodecError, ConfigError) as e:
+            stats.received += 1
+            writer.reject(key, data, now)
+            if key not in warned:
+                warned.add(key)
+                log.warning("rejected a bad batch on %s: %s", key, e)
+            return
+        assert isinstance(batch, msg.Batch)
+        for k, d in zip(batch.keys, batch.payloads, strict=True):
+            _take_bytes(k, d, now, writer, stats, tracker, kinds, warned, run_id)
+        return
+    _take_bytes(key, data, now, writer, stats, tracker, kinds, warned, run_id)
+
+
+def _take_bytes(
+    key: str,
+    data: bytes,
+    now: int,
+    writer: RunWriter,
+    stats: RecordStats,
+    tracker: _Tracker,
+    kinds: dict[str, str],
+    warned: set[str],
+    run_id: str,
+) -> None:
     stats.received += 1
     try:
         kind = kinds.get(key)

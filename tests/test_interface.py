@@ -23,6 +23,7 @@ from hybridlab.interface.messages import (
     PROTOCOL_VERSION,
     Abort,
     Achieved,
+    Batch,
     Command,
     Done,
     Hello,
@@ -47,6 +48,14 @@ def samples() -> dict[str, messages.Message]:
         "start": Start(RUN, "ab12", ("computational", "actuator", "physical")),
         "abort": Abort(RUN, 99, 0.99, "coordinator", "physical", "liveliness token lost"),
         "done": Done(RUN, 20_000, 200.0, "physical", 12.5, 3),
+        "batch": Batch(
+            RUN,
+            50,
+            0.05,
+            "actuator",
+            (f"hybridlab/{RUN}/sig/actuator/physical/achieved", f"hybridlab/{RUN}/state/actuator"),
+            (b"\x00\x01", b""),
+        ),
     }
 
 
@@ -178,7 +187,9 @@ def test_wrong_kind_fails_cleanly(sent: str) -> None:
 
 
 def test_decode_errors_are_one_line_and_name_the_problem() -> None:
-    with pytest.raises(CodecError, match=r"^unknown kind 'x' \(expected one of command, achieved, .*done\)$"):
+    with pytest.raises(
+        CodecError, match=r"^unknown kind 'x' \(expected one of command, achieved, .*done, batch\)$"
+    ):
         codec.decode("x", b"")
     with pytest.raises(CodecError, match=r"payload is a str \(expected bytes\)"):
         codec.decode("command", "abc")  # type: ignore[arg-type]

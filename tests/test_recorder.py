@@ -76,7 +76,9 @@ def router() -> Iterator[str]:
 class _Recorder:
     """`record` in a thread; `.stats` once it returns."""
 
-    def __init__(self, conf: zenoh.Config, run_id: str, path: Path, config_json: str | None) -> None:
+    def __init__(
+        self, conf: zenoh.Config, run_id: str, path: Path, config_json: str | None, all_keys: bool = False
+    ) -> None:
         self.ready, self.stop = threading.Event(), threading.Event()
         self.stats: RecordStats | None = None
         self.error: BaseException | None = None
@@ -91,6 +93,7 @@ class _Recorder:
                     stop=self.stop,
                     startup_timeout=30.0,
                     ready=self.ready,
+                    all_keys=all_keys,
                 )
             except BaseException as e:
                 self.error = e
@@ -243,7 +246,7 @@ def test_a_replay_published_on_zenoh_is_recorded_again_byte_for_byte(live: Live,
     rec = read_run(live.path)
     endpoint = free_tcp_endpoint()
     again = _Recorder(
-        zenoh_config(mode="peer", listen=[endpoint]), live.config.run_id, tmp_path / "again.mcap", None
+        zenoh_config(mode="peer", listen=[endpoint]), live.config.run_id, tmp_path / "again.mcap", None, True
     )
     st = publish(rec, zenoh_config(mode="peer", connect=[endpoint]), wait=10)
     stats = again.join()
@@ -263,6 +266,7 @@ def test_replay_publish_paced_by_the_cli(live: Live, tmp_path: Path) -> None:
         live.config.run_id,
         tmp_path / "paced.mcap",
         live.config.to_json(),
+        True,
     )
     started = time.monotonic()
     cmd = [sys.executable, "-m", "hybridlab.cli", "replay", str(live.path), "--publish", "--speed", "1"]
@@ -379,7 +383,7 @@ def _publisher_session(endpoint: str) -> zenoh.Session:
 
 def test_abort_bad_bytes_and_gaps_are_recorded(tmp_path: Path) -> None:
     run, endpoint = "synthetic-abort", free_tcp_endpoint()
-    rec = _Recorder(zenoh_config(mode="peer", listen=[endpoint]), run, tmp_path / "a.mcap", None)
+    rec = _Recorder(zenoh_config(mode="peer", listen=[endpoint]), run, tmp_path / "a.mcap", None, True)
     with _publisher_session(endpoint) as s:
         start = declare_publisher(s, keys.control(run, "start"))
         cmd = declare_publisher(s, keys.signal(run, "computational", "actuator", "command"))
@@ -462,7 +466,7 @@ def test_a_slow_disk_loses_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
     monkeypatch.setattr(RunWriter, "write", write)
     run, endpoint, n = "synthetic-slow", free_tcp_endpoint(), 4_000
-    rec = _Recorder(zenoh_config(mode="peer", listen=[endpoint]), run, tmp_path / "slow.mcap", None)
+    rec = _Recorder(zenoh_config(mode="peer", listen=[endpoint]), run, tmp_path / "slow.mcap", None, True)
     with _publisher_session(endpoint) as s:
         cmd = declare_publisher(s, keys.signal(run, "computational", "actuator", "command"))
         start = declare_publisher(s, keys.control(run, "start"))
