@@ -91,7 +91,8 @@ def main() -> None:
     ring = bare_ring(cfg.steps)
     print(f"{args.system}, {cfg.steps} steps of dt = {cfg.dt:g} s")
     print(
-        f"distributed lockstep   {dist:8,.0f} steps/s  with the recorder (wall {res.trajectory.wall_time:.2f} s; "
+        f"distributed lockstep   {dist:8,.0f} steps/s  with the recorder "
+        f"(wall {res.trajectory.wall_time:.2f} s; "
         f"{total:.1f} s with start-up; MCAP {mcap / cfg.steps:.0f} bytes/step)"
     )
     print(f"  without the recorder {dist_bare:8,.0f} steps/s")
