@@ -136,6 +136,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_record_parsers(sub)  # record, recover, replay
 
+    from hybridlab.view_command import add_parser as add_view_parser
+
+    add_view_parser(sub)  # view
+
     d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
     d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
     return ap
@@ -172,6 +176,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 "recover": rec.recover_command,
                 "replay": rec.replay_command,
             }[args.command](args)
+        if args.command == "view":
+            from hybridlab.view_command import view_command
+
+            return view_command(args)
         from hybridlab.mechanics.derive import main as derive_main
 
         return derive_main(["--out", str(args.out)] if args.out else [])

@@ -86,9 +86,7 @@ def cabin_points(base: np.ndarray, params: CraneParameters) -> tuple[np.ndarray,
     one = np.ones_like(x)
     foot = np.column_stack([x, y, L.l_q * one])
     com = np.column_stack([x, y, (L.l_q + L.l_r) * one])
-    pivot = np.column_stack(
-        [x + L.l_ax * np.cos(a), y + L.l_ax * np.sin(a), (L.l_q + L.l_r + L.l_az) * one]
-    )
+    pivot = np.column_stack([x + L.l_ax * np.cos(a), y + L.l_ax * np.sin(a), (L.l_q + L.l_r + L.l_az) * one])
     return foot, com, pivot
 
 
@@ -124,9 +122,7 @@ def frame_layout(params: CraneParameters) -> tuple[np.ndarray, np.ndarray]:
     return centres, directions
 
 
-def support_segments(
-    u: np.ndarray, ug: np.ndarray, params: CraneParameters, scale: float
-) -> np.ndarray:
+def support_segments(u: np.ndarray, ug: np.ndarray, params: CraneParameters, scale: float) -> np.ndarray:
     """(n, 4, SEGMENTS_PER_FRAME, 2, 3): the four frames' line segments from u (n, 8) and ground (n, 2).
 
     Frame j's top floor moves by scale * u_{2j-1}, its middle floor by scale * u_{2j}, along its
