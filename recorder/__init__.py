@@ -6,7 +6,8 @@
   rewrites a file without summary into a complete one (`hybridlab recover`).
 - `replay.trajectory_from_recording`, `replay.publish`, `replay.substitute` (`hybridlab replay`).
 
-Rerun export (issue 4, item 3) is not built yet.
+- `rerun_view` / `rerun_geometry`: the Rerun view of a recording (`hybridlab view`): the crane in 3D,
+  interface signals C against P, command against achieved, forces, running error norms, a blueprint.
 """
 
 from __future__ import annotations
