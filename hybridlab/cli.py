@@ -120,6 +120,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", type=Path, default=Path("runs"), help="output directory (runs/)")
     r.add_argument("--no-record", action="store_true", help="run without the MCAP recorder")
+    r.add_argument(
+        "--rerun",
+        nargs="?",
+        const="spawn",
+        metavar="TARGET",
+        help="stream the crane to Rerun as the run goes: a new viewer (no TARGET), a running one "
+        "(grpc:// or rerun+http:// URL), or FILE.rrd",
+    )
 
     n = sub.add_parser("node", help="one lab role as this process (for other machines, docker-compose)")
     n.add_argument("role", help="computational, actuator, physical or coordinator")

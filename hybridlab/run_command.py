@@ -128,13 +128,29 @@ def run_command(args: argparse.Namespace) -> int:
         f"{config.steps} steps of dt = {config.dt:g} s, config hash {config.hash()}",
         flush=True,
     )
+    live = None
+    if args.rerun:
+        from hybridlab.recorder.rerun_live import LiveView
+
+        live = LiveView(config, args.rerun)
     try:
-        res = launch(config, args.out, connect=args.connect or None, progress=bar, record=not args.no_record)
+        res = launch(
+            config,
+            args.out,
+            connect=args.connect or None,
+            progress=bar,
+            record=not args.no_record,
+            on_samples=live.push if live is not None else None,
+        )
     except AbortError as e:
+        if live is not None:
+            live.close()
         bar.close()
         print(f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}", file=sys.stderr)
         return EXIT_ABORTED
     bar.close()
+    if live is not None:
+        live.close()
     traj = res.trajectory
     print(summary(config, traj))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)

@@ -30,6 +30,7 @@ STALL_WINDOW = 0.15  # s to gather stall reports before naming the culprit
 START_REPEAT = 0.1  # s between repeats of Start until every role has begun
 LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
 Progress = Callable[[int, float], None]
+Samples = Callable[[list[int], dict[str, list[np.ndarray]]], None]  # steps, role -> state at each step
 
 
 @dataclass
@@ -61,12 +62,14 @@ def run_coordinator(
     external: Callable[[], AbortError | None] | None = None,
     on_abort: Callable[[AbortError], None] | None = None,
     listeners: tuple[str, ...] = (),
+    on_samples: Samples | None = None,
 ) -> Trajectory:
     """Coordinate one run; returns the sampled trajectory or raises AbortError naming node and step.
 
     `external` is polled for a failure noticed outside zenoh (the launcher's view of its children);
     `on_abort` is called with the verdict before the abort is sent and the session closes; Start waits
-    for the liveliness token of every role in `listeners` (the recorder), so they miss nothing.
+    for the liveliness token of every role in `listeners` (the recorder), so they miss nothing;
+    `on_samples` gets the state samples as they complete (a live view).
     """
     run, roles = config.run_id, plan_of(config.system).roles
     board = _Board(states={r: {} for r in roles})
@@ -133,7 +136,7 @@ def run_coordinator(
             start = codec.encode(msg.Start(run_id=run, config_hash=config.hash(), roles=roles))
             start_pub.put(start)
             started = time.perf_counter()
-            _watch(config, roles, board, progress, external, lambda: start_pub.put(start))
+            _watch(config, roles, board, progress, external, lambda: start_pub.put(start), on_samples)
             wall = time.perf_counter() - started
         except AbortError as e:
             if on_abort is not None:
@@ -224,15 +227,33 @@ def _watch(
     progress: Progress | None,
     external: Callable[[], AbortError | None] | None,
     restart: Callable[[], None],
+    on_samples: Samples | None = None,
 ) -> None:
     """Watch the run to its end; Start is repeated until every role has sent its step-0 state."""
     quiet = max(5.0, 5 * config.step_deadline)  # no news from any node for this long: abort
     last_news, last_seen, last_start = time.monotonic(), -1, time.monotonic()
+    emitted, last_emit = -1, 0.0
+
+    def emit(upto: int) -> int:
+        """Hand on_samples the state samples after `emitted` up to step `upto` that every role sent."""
+        every = config.state_every
+        ks = [k for k in range(emitted + 1, upto + 1) if k % every == 0]
+        with board.lock:
+            ks = [k for k in ks if all(k in board.states[r] for r in roles)]
+            states = {r: [board.states[r][k] for k in ks] for r in roles}
+        if ks and on_samples is not None:
+            on_samples(ks, states)
+        return ks[-1] if ks else emitted
+
     while True:
         _check_external(board, external)
         with board.lock:
-            if len(board.done) == len(roles):
-                return
+            finished = len(board.done) == len(roles)
+        if finished:
+            if on_samples is not None:
+                emit(config.steps)
+            return
+        with board.lock:
             if board.stalls and time.monotonic() - min(v[3] for v in board.stalls.values()) > STALL_WINDOW:
                 raise _culprit(board.stalls)
             for r, when in board.lost.items():
@@ -247,6 +268,8 @@ def _watch(
             last_seen, last_news = step, time.monotonic()
             if progress is not None:
                 progress(step, config.t(step))
+            if on_samples is not None and time.monotonic() - last_emit > 0.1:
+                emitted, last_emit = emit(step), time.monotonic()
         elif time.monotonic() - last_news > quiet and not board.done:
             raise AbortError(
                 min(roles, key=lambda r: board.last_step.get(r, 0)), step, f"no progress for {quiet:g} s"

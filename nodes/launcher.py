@@ -21,7 +21,7 @@ from pathlib import Path
 from hybridlab.errors import AbortError
 from hybridlab.interface.transport import free_tcp_endpoint, low_latency_runtime_env, zenoh_config
 from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.coordinator import Progress, run_coordinator
+from hybridlab.nodes.coordinator import Progress, Samples, run_coordinator
 from hybridlab.nodes.plan import plan_of
 from hybridlab.nodes.trajectory import Trajectory
 
@@ -77,6 +77,7 @@ def launch(
     connect: list[str] | None = None,
     progress: Progress | None = None,
     record: bool = True,
+    on_samples: Samples | None = None,
 ) -> LaunchResult:
     """Start every role of `config` as a process (and the MCAP recorder, writing run_dir/run.mcap),
     coordinate the run, and end every process."""
@@ -145,6 +146,7 @@ def launch(
             external=external,
             on_abort=on_abort,
             listeners=("recorder",) if record else (),
+            on_samples=on_samples,
         )
         codes = _reap(children)
         failed = {r: c for r, c in codes.items() if c != 0}

@@ -341,3 +341,29 @@ def test_norm_entities() -> None:
 def test_bad_scale_is_a_config_error(run: Run) -> None:
     with pytest.raises(ConfigError, match="scale"):
         load_view(run.mcap, 0.0)
+
+
+def test_a_run_streams_the_crane_to_rerun_as_it_goes(tmp_path: Path) -> None:
+    """`hybridlab run --rerun FILE.rrd`: the live stream has the crane and the interface signals at
+    every state sample, on the same timelines as `hybridlab view`."""
+    rrd = tmp_path / "live.rrd"
+    argv = [
+        "run",
+        "--system",
+        "HS2",
+        "--duration",
+        "0.3",
+        "--run-id",
+        "live-hs2",
+        "--rerun",
+        str(rrd),
+        "--out",
+        str(tmp_path / "runs"),
+    ]
+    assert main(argv) == 0
+    got = read_rrd(rrd)
+    assert got.recording_id == "live-hs2"
+    samples = round(0.3 / 0.01) + 1
+    for entity in ("/world/cabin", "/world/boom", "/world/payload", "/interface/boom/x"):
+        assert got.rows.get(entity) == samples, (entity, got.rows.get(entity))
+        assert {"sim_time", "step"} <= got.timelines[entity]
