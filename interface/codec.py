@@ -235,10 +235,10 @@ def _enc_batch(msg: m.Batch) -> Any:
         )
     pb = _PB["batch"](run_id=run_id, step=step, t=t, role=_name("role", msg.role))
     add = pb.entries.add
-    for key, payload in zip(msg.keys, msg.payloads, strict=True):
+    for key, payload, when in zip(msg.keys, msg.payloads, msg.publish_times, strict=True):
         if not isinstance(key, str) or not key.startswith(f"hybridlab/{run_id}/"):
             raise ConfigError(f"batch entry key {key!r} is not a key of run {run_id!r}")
-        add(key=key, payload=bytes(payload))
+        add(key=key, payload=bytes(payload), publish_time=_uint("publish_time", when, _UINT64_MAX))
     return pb
 
 
@@ -250,6 +250,7 @@ def _dec_batch(pb: Any) -> m.Batch:
         pb.role,
         tuple(e.key for e in pb.entries),
         tuple(e.payload for e in pb.entries),
+        tuple(e.publish_time for e in pb.entries),
     )
     _enc_batch(msg)  # the same checks
     return msg

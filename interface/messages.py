@@ -210,8 +210,9 @@ class Done:
 class Batch:
     """What one node published over its last steps, sent to the recorder off the critical path.
 
-    keys[i] and payloads[i] are the key and the bytes of a message exactly as sent (signals and states);
-    step and t are those of the last step covered. One put per batch instead of a second subscriber on
+    keys[i] and payloads[i] are the key and the bytes of a message exactly as sent (signals and states),
+    publish_times[i] the sender's wall clock when it sent it [ns since the Unix epoch]; step and t are
+    those of the last step covered. One put per batch instead of a second subscriber on
     every key keeps the recorder from slowing the lockstep (MEASURED.md: a 4th subscriber halves a ring).
     """
 
@@ -223,6 +224,7 @@ class Batch:
     role: str
     keys: tuple[str, ...]
     payloads: tuple[bytes, ...]
+    publish_times: tuple[int, ...]
 
     __eq__ = _eq
 

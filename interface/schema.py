@@ -75,7 +75,11 @@ _MESSAGES: dict[str, tuple[tuple[str, int, Any, bool], ...]] = {
         ("wall_time", 41, _DOUBLE, False),
         ("overruns", 42, _UINT64, False),
     ),
-    "LogEntry": (("key", 1, _STRING, False), ("payload", 2, _BYTES, False)),
+    "LogEntry": (
+        ("key", 1, _STRING, False),
+        ("payload", 2, _BYTES, False),
+        ("publish_time", 3, _UINT64, False),
+    ),
     "Batch": (*_HEADER, ("role", 50, _STRING, False), ("entries", 51, "LogEntry", True)),
 }
 

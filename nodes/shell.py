@@ -222,21 +222,30 @@ class _Log:
         self.config, self.role = config, role
         self.keys: list[str] = []
         self.payloads: list[bytes] = []
+        self.times: list[int] = []
         self.step = 0
 
     def add(self, key: str, data: bytes, step: int) -> None:
+        """Remember a message just put (its MCAP publish time: now)."""
         self.keys.append(key)
         self.payloads.append(data)
+        self.times.append(time.time_ns())
         self.step = step
 
     def flush(self) -> None:
         if self.keys:
             c = self.config
             batch = msg.Batch(
-                c.run_id, self.step, c.t(self.step), self.role, tuple(self.keys), tuple(self.payloads)
+                c.run_id,
+                self.step,
+                c.t(self.step),
+                self.role,
+                tuple(self.keys),
+                tuple(self.payloads),
+                tuple(self.times),
             )
             self.pub.put(codec.encode(batch))
-            self.keys, self.payloads = [], []
+            self.keys, self.payloads, self.times = [], [], []
 
 
 class _Receiver:

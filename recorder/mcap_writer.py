@@ -8,9 +8,10 @@ The layout of a hybridlab recording (profile "", library "hybridlab/VERSION mcap
   message encoding "protobuf", channel metadata {"kind": KIND};
 - every **message** holds the payload exactly as it travelled (the codec's bytes, never re-encoded), with
   - log_time: wall clock [ns since the Unix epoch] when the recorder took the sample from zenoh,
-  - publish_time: the message's simulated time t_k [ns since t = 0 of the run], not a wall clock: the
-    sim time is what every message carries and what a viewer's timeline should show (MCAP leaves the
-    epoch of both times to the writer),
+  - publish_time: wall clock [ns since the Unix epoch] when the node put it on the wire (carried in the
+    node's Batch for the recorder; a message that came as sent has none, and then, as MCAP requires,
+    publish_time = log_time). The simulated time t_k is in every message (field t) and its step k is the
+    sequence,
   - sequence: the step index k (MCAP sequences are 32 bits: k mod 2**32);
 - samples that are not valid messages of their key go to a channel "/rejected/KEY" (no schema, message
   encoding "", the raw bytes as received, sequence = how many were rejected before on that key);

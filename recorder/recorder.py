@@ -322,16 +322,18 @@ def _take(
                 log.warning("rejected a bad batch on %s: %s", key, e)
             return
         assert isinstance(batch, msg.Batch)
-        for k, d in zip(batch.keys, batch.payloads, strict=True):
-            _take_bytes(k, d, now, writer, stats, tracker, kinds, warned, run_id)
+        for k, d, sent in zip(batch.keys, batch.payloads, batch.publish_times, strict=True):
+            _take_bytes(k, d, now, sent, writer, stats, tracker, kinds, warned, run_id)
         return
-    _take_bytes(key, data, now, writer, stats, tracker, kinds, warned, run_id)
+    # a message that came as sent carries no send time: MCAP then wants publish_time = log_time
+    _take_bytes(key, data, now, now, writer, stats, tracker, kinds, warned, run_id)
 
 
 def _take_bytes(
     key: str,
     data: bytes,
     now: int,
+    sent: int,
     writer: RunWriter,
     stats: RecordStats,
     tracker: _Tracker,
@@ -356,5 +358,5 @@ def _take_bytes(
             warned.add(key)
             log.warning("rejected a bad message on %s (kept raw on /rejected/%s): %s", key, key, e)
         return
-    writer.write(key, kind, data, now, round(m.t * 1e9), m.step)
+    writer.write(key, kind, data, now, sent, m.step)
     tracker.see(key, m)

@@ -119,7 +119,8 @@ def publish(
         t0 = time.perf_counter()
         for i, m in enumerate(ordered):
             if speed is not None:
-                lag = t0 + m.publish_time * 1e-9 / speed - time.perf_counter()
+                sim = m.message.t if m.message is not None else 0.0
+                lag = t0 + sim / speed - time.perf_counter()
                 if lag > 0:
                     time.sleep(lag)
             publishers[m.topic].put(m.data)

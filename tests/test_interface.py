@@ -55,6 +55,7 @@ def samples() -> dict[str, messages.Message]:
             "actuator",
             (f"hybridlab/{RUN}/sig/actuator/physical/achieved", f"hybridlab/{RUN}/state/actuator"),
             (b"\x00\x01", b""),
+            (1_797_000_000_000_000_000, 0),
         ),
     }
 
