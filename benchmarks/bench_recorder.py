@@ -44,7 +44,8 @@ def bench_throughput(n: int, tmp: Path) -> None:
     payloads = [
         codec.encode(m.Command(run, k, k * 1e-3, ("base",), rng.normal(size=(1, 6)))) for k in range(n)
     ]
-    cmd = [sys.executable, "-m", "hybridlab.cli", "record", "--run-id", run, "--out", str(path)]
+    # --all-keys: the messages come as sent on their own key, not in the nodes' batches
+    cmd = [sys.executable, "-m", "hybridlab.cli", "record", "--run-id", run, "--out", str(path), "--all-keys"]
     cmd += ["--listen", endpoint, "--timeout", "30"]
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
@@ -119,7 +120,7 @@ def _run(duration: float, tmp: Path, with_recorder: bool, tag: str) -> tuple[flo
             thread = threading.Thread(target=target, daemon=True)
             thread.start()
             ready.wait(10)
-        res = launch(config, tmp / tag, connect=[endpoint])
+        res = launch(config, tmp / tag, connect=[endpoint], record=False)  # the recorder is the thread above
         if thread is not None:
             thread.join(60)
     finally:
