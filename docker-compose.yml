@@ -3,8 +3,8 @@
 #
 #   docker compose up --build --abort-on-container-exit
 #
-# The coordinator prints "run compose-HS1: N steps, wall ... s" when every role is done.
-# There is no recorder service yet: recording a run (MCAP/Rerun) is a later issue.
+# The coordinator prints "run compose-HS1: N steps, wall ... s" when every role is done; the recorder
+# writes the run to ./runs/compose-HS1.mcap (open it with `hybridlab replay`, `hybridlab view` or Foxglove).
 
 x-role: &role
   build: .
@@ -23,7 +23,7 @@ services:
 
   coordinator:
     <<: *role
-    command: ["node", "coordinator", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447"]
+    command: ["node", "coordinator", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447", "--with-recorder"]
 
   computational:
     <<: *role
@@ -36,3 +36,10 @@ services:
   physical:
     <<: *role
     command: ["node", "physical", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447"]
+
+  recorder:
+    <<: *role
+    command: ["record", "--run-id", "compose-HS1", "--out", "/runs/compose-HS1.mcap", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447"]
+    volumes:
+      - ./deploy:/config:ro
+      - ./runs:/runs

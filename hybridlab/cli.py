@@ -135,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("--mode", choices=("peer", "client"), default="peer", help="zenoh mode (peer)")
     n.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
     n.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="connect endpoint")
+    n.add_argument(
+        "--with-recorder", action="store_true", help="coordinator: wait for the recorder before Start"
+    )
 
     z = sub.add_parser("router", help="a zenoh router as a plain process (Python session in router mode)")
     z.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")

@@ -52,7 +52,10 @@ def node_command(args: argparse.Namespace) -> int:
         from hybridlab.nodes.coordinator import run_coordinator
 
         traj = run_coordinator(
-            _zenoh_conf(args.mode, args.listen, args.connect), config, peer_mode=args.mode == "peer"
+            _zenoh_conf(args.mode, args.listen, args.connect),
+            config,
+            peer_mode=args.mode == "peer",
+            listeners=("recorder",) if args.with_recorder else (),
         )
         print(f"run {config.run_id}: {config.steps} steps, wall {traj.wall_time:.2f} s", flush=True)
         return 0

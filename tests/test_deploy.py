@@ -63,7 +63,7 @@ def _host_path(service: dict[str, Any], container_path: Path) -> Path:
 def test_compose_file_is_the_compose_spec() -> None:
     data = _compose()
     assert "version" not in data, "the compose spec has no version key"
-    assert set(_services()) == {"router", *ROLES}
+    assert set(_services()) == {"router", "recorder", *ROLES}
 
 
 def test_router_service_is_zenohd_listening_on_7447() -> None:
@@ -100,6 +100,21 @@ def test_role_service_runs_that_node_as_a_client_of_the_router(role: str) -> Non
     assert config_file.is_relative_to(REPO / "deploy") and config_file.is_file()
     config = RunConfig.load(config_file)
     assert role == "coordinator" or role in plan_of(config.system).roles
+
+
+def test_recorder_service_records_the_configured_run_and_the_coordinator_waits_for_it() -> None:
+    services = _services()
+    rec = services["recorder"]
+    assert rec["build"] == "." and "router" in rec["depends_on"]
+    args = build_parser().parse_args(rec["command"])
+    assert args.command == "record" and args.mode == "client" and args.connect == [ROUTER_ENDPOINT]
+    config = RunConfig.load(_host_path(rec, args.config))
+    assert args.run_id == config.run_id
+    mounts = _mounts(rec)
+    assert Path("/runs") in mounts and not mounts[Path("/runs")][1], "./runs not mounted writable at /runs"
+    assert Path(args.out).parent == Path("/runs")
+    coordinator = build_parser().parse_args(services["coordinator"]["command"])
+    assert coordinator.with_recorder
 
 
 def test_deploy_config_is_the_compose_run_of_hs1() -> None:
