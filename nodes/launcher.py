@@ -86,6 +86,7 @@ def launch(
     config.save(config_path)
     roles = plan_of(config.system).roles
     procs = (*roles, "recorder") if record else roles
+    endpoints: dict[str, tuple[list[str], list[str]]]  # process -> (listen, connect)
     if connect:
         mode = "client"
         endpoints = {r: ([], list(connect)) for r in procs}
