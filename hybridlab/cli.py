@@ -36,6 +36,20 @@ def _non_negative(name: str) -> Callable[[str], float]:
     return _number(name, allow_zero=True)
 
 
+def _pair(name: str) -> Callable[[str], tuple[float | None, float | None]]:
+    """argparse type: "X" or "X,R": a translational and an optional rotational positive limit."""
+    one = _positive(name)
+
+    def parse(text: str) -> tuple[float | None, float | None]:
+        parts = text.split(",")
+        if len(parts) > 2:
+            raise argparse.ArgumentTypeError(f"{name} = {text!r}: expected X or X,R")
+        values = [one(p) if p.strip() else None for p in parts]
+        return values[0], (values[1] if len(values) == 2 else None)
+
+    return parse
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse that reports a bad argument as one line and exit status 2."""
 
@@ -120,6 +134,30 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", type=Path, default=Path("runs"), help="output directory (runs/)")
     r.add_argument("--no-record", action="store_true", help="run without the MCAP recorder")
+    r.add_argument(
+        "--max-stroke",
+        type=_pair("--max-stroke"),
+        metavar="M[,RAD]",
+        help="interlock: actuator stroke from its start, translation [m] (and rotation [rad])",
+    )
+    r.add_argument(
+        "--max-velocity",
+        type=_pair("--max-velocity"),
+        metavar="M/S[,RAD/S]",
+        help="interlock: actuator velocity [m/s] (and [rad/s])",
+    )
+    r.add_argument(
+        "--max-force",
+        type=_pair("--max-force"),
+        metavar="N[,NM]",
+        help="interlock: load cell force [N] (and moment [N m])",
+    )
+    r.add_argument(
+        "--max-kinetic-energy",
+        type=_positive("--max-kinetic-energy"),
+        metavar="J",
+        help="divergence guard: kinetic energy of a substructure node [J]",
+    )
     r.add_argument(
         "--rerun",
         nargs="?",

@@ -20,8 +20,21 @@ EXIT_ABORTED = 3
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
     from hybridlab.mechanics.parameters import CraneParameters
+    from hybridlab.nodes.config import Limits
 
     params = CraneParameters().with_excitation(A=args.amplitude, Omega=args.omega)
+    stroke, velocity, force = (
+        v or (None, None) for v in (args.max_stroke, args.max_velocity, args.max_force)
+    )
+    limits = Limits(
+        stroke_m=stroke[0],
+        stroke_rad=stroke[1],
+        velocity_m_s=velocity[0],
+        velocity_rad_s=velocity[1],
+        force_N=force[0],
+        moment_Nm=force[1],
+        kinetic_energy_J=args.max_kinetic_energy,
+    )
     return RunConfig(
         run_id=args.run_id or new_run_id(args.system),
         system=args.system,
@@ -32,6 +45,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         extrapolation=args.extrapolation,
         step_deadline=args.deadline,
         realtime=args.realtime,
+        limits=limits,
         params=params,
     )
 

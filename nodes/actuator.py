@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hybridlab.errors import RunError
 from hybridlab.mechanics.actuator import advance, pi_smd_acceleration
 from hybridlab.nodes import inputs as poly
 from hybridlab.nodes.base import Rows, StepNode, initial_interface
@@ -28,6 +29,9 @@ class ActuatorNode(StepNode):
         a = self.params.actuator
         self.gains = np.array([a.m_a, a.c_a, a.k_a, a.k_p, a.k_i])
         self.acc = np.zeros(3 * n)
+        self.x0 = self.x[0].copy()  # where every channel starts: its stroke is measured from here
+        self.stroke_limit = np.tile(config.limits.per_channel("stroke"), n)
+        self.velocity_limit = np.tile(config.limits.per_channel("velocity"), n)
         self.m = config.substeps()
         self.start = initial_interface(self.system, self.y0, self.p)
         self.source: dict[str, tuple[Signal, int]] = {}
@@ -74,6 +78,24 @@ class ActuatorNode(StepNode):
     def step_stage(self, k: int, i: int, inputs: Rows) -> Rows:
         return self._step(k, self.plan.stages[i].joints, inputs)
 
+    def _interlocks(self, cols: np.ndarray) -> None:
+        """The controller's limits on stroke and velocity (config.limits); RunError names the channel."""
+        if not np.all(np.isfinite(self.x[:, cols])):
+            raise RunError("the actuator state became non-finite")
+        for what, values, limits, units in (
+            ("stroke", np.abs(self.x[0, cols] - self.x0[cols]), self.stroke_limit[cols], ("m", "m", "rad")),
+            ("velocity", np.abs(self.x[1, cols]), self.velocity_limit[cols], ("m/s", "m/s", "rad/s")),
+        ):
+            over = np.nonzero(values > limits)[0]
+            if over.size:
+                c = cols[over[0]]
+                joint, ch = self.joints[c // 3], CHANNELS[c % 3]
+                unit = units[c % 3]
+                raise RunError(
+                    f"interlock: {what} of {joint}.{ch} is {values[over[0]]:.4g} {unit}, "
+                    f"beyond the limit {limits[over[0]]:g} {unit}"
+                )
+
     def _initial(self, joints: tuple[str, ...], inputs: Rows) -> Rows:
         g = self.gains
         for j in joints:
@@ -108,6 +130,7 @@ class ActuatorNode(StepNode):
             x, acc = np.ascontiguousarray(self.x[:, cols]), np.empty(len(cols))
             advance(dt, self.m, x, coef, self.gains, acc)
             self.x[:, cols], self.acc[cols] = x, acc
+        self._interlocks(cols)
         for s in {self.source[j][0] for j in joints}:
             h = self.history[s]
             h.append(np.asarray(inputs[s], dtype=float))

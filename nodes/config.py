@@ -20,6 +20,50 @@ from hybridlab.mechanics.splits import SPLITS
 
 
 @dataclass(frozen=True)
+class Limits:
+    """A lab controller's interlocks, per actuator channel and load cell; None = off (the default).
+
+    Translational channels (x, y) and the rotational one (delta) have their own limits: stroke is the
+    achieved motion's distance from where it started [m, rad], velocity its rate [m/s, rad/s], force the
+    measured load [N, N m]; kinetic_energy bounds each substructure node's kinetic energy [J] (the
+    divergence guard; a non-finite state always stops the run).
+    """
+
+    stroke_m: float | None = None
+    stroke_rad: float | None = None
+    velocity_m_s: float | None = None
+    velocity_rad_s: float | None = None
+    force_N: float | None = None
+    moment_Nm: float | None = None
+    kinetic_energy_J: float | None = None
+
+    def __post_init__(self) -> None:
+        problems = [
+            f"limits.{f.name} = {getattr(self, f.name)!r} must be a positive finite number or null"
+            for f in fields(self)
+            if getattr(self, f.name) is not None
+            and (
+                isinstance(getattr(self, f.name), bool)
+                or not isinstance(getattr(self, f.name), int | float)
+                or not math.isfinite(getattr(self, f.name))
+                or getattr(self, f.name) <= 0
+            )
+        ]
+        if problems:
+            raise ConfigError(problems)
+
+    def per_channel(self, kind: str) -> tuple[float, float, float]:
+        """(x, y, delta) limit of `kind` ("stroke", "velocity", "force"); inf where off."""
+        t, r = {
+            "stroke": (self.stroke_m, self.stroke_rad),
+            "velocity": (self.velocity_m_s, self.velocity_rad_s),
+            "force": (self.force_N, self.moment_Nm),
+        }[kind]
+        inf = float("inf")
+        return (t or inf, t or inf, r or inf)
+
+
+@dataclass(frozen=True)
 class RunConfig:
     """One lockstep run. Times in seconds; `params` holds Appendix A and the excitation (A, Omega).
 
@@ -40,6 +84,7 @@ class RunConfig:
     step_deadline: float = 1.0
     startup_timeout: float = 60.0
     realtime: bool = False
+    limits: Limits = field(default_factory=Limits)
     params: CraneParameters = field(default_factory=CraneParameters)
 
     def __post_init__(self) -> None:
@@ -124,12 +169,18 @@ class RunConfig:
                 params = _build(CraneParameters, data["params"], "params", problems)
             except ConfigError as e:
                 problems += e.problems
+        limits = Limits()
+        if "limits" in data:
+            try:
+                limits = _build(Limits, data["limits"], "limits", problems)
+            except ConfigError as e:
+                problems += e.problems
         if "run_id" not in data:
             problems.append("missing key 'run_id'")
         if problems:
             raise ConfigError(problems)
-        kwargs = {k: v for k, v in data.items() if k != "params"}
-        return RunConfig(**kwargs, params=params)
+        kwargs = {k: v for k, v in data.items() if k not in ("params", "limits")}
+        return RunConfig(**kwargs, limits=limits, params=params)
 
     @staticmethod
     def load(path: Path) -> RunConfig:

@@ -43,6 +43,7 @@ class SubstructureNode(StepNode):
         self.y = np.concatenate([self.y0[idx], self.y0[nq + idx], *model])
         self.n_body = 2 * len(idx)
         self.lam = np.zeros(3 * len(m.FOLLOWS))
+        self.force_limit = np.tile(config.limits.per_channel("force"), len(m.FOLLOWS))
         self.cmd = np.zeros(9 * len(m.COMMANDS))
         # Interface model (paper-notes N13) on every port whose measured force is extrapolated.
         self.madd = np.zeros((len(m.COMMANDS), 3, 3))
@@ -183,7 +184,29 @@ class SubstructureNode(StepNode):
         self._remember(inputs)
         if not np.all(np.isfinite(self.y)):
             raise RunError(f"{self.role}: the state became non-finite at step {k + 1}")
+        self._interlocks(k)
         return self._outputs()
+
+    def _interlocks(self, k: int) -> None:
+        """The load cells' limits and the divergence guard (config.limits); RunError says which."""
+        lim = self.config.limits
+        if np.any(self.force_limit < np.inf):
+            over = np.nonzero(np.abs(self.lam) > self.force_limit)[0]
+            if over.size:
+                i = over[0]
+                joint, ch = self.module.FOLLOWS[i // 3], ("F_x", "F_y", "M_z")[i % 3]
+                unit = "N m" if i % 3 == 2 else "N"
+                raise RunError(
+                    f"interlock: load cell {joint}.{ch} reads {self.lam[i]:.4g} {unit}, "
+                    f"beyond the limit {self.force_limit[i]:g} {unit}"
+                )
+        if lim.kinetic_energy_J is not None:
+            T, _U = self.module.energy(self.config.t(k + 1), self.y, self.p)
+            if T > lim.kinetic_energy_J:
+                raise RunError(
+                    f"interlock: kinetic energy of the {self.role} substructure is {T:.4g} J, "
+                    f"beyond the limit {lim.kinetic_energy_J:g} J (diverging?)"
+                )
 
     def _remember_model(self) -> None:
         for i, h in enumerate(self.model_history):

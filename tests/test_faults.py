@@ -124,3 +124,45 @@ def test_two_runs_at_once_never_see_each_other(tmp_path: Path) -> None:
         ref = run_inprocess(cfg)
         for role, states in ref.states.items():
             assert np.array_equal(res.trajectory.states[role], states), (i, role)  # type: ignore[attr-defined]
+
+
+def test_a_lab_interlock_stops_the_run_with_its_reason_recorded(tmp_path: Path) -> None:
+    from hybridlab.errors import AbortError
+    from hybridlab.nodes.config import Limits
+    from hybridlab.recorder.reader import read_run
+
+    cfg = RunConfig(run_id=f"limit-{os.getpid()}", system="HS1", duration=5.0, limits=Limits(stroke_m=0.002))
+    with pytest.raises(AbortError) as e:
+        launch(cfg, tmp_path)
+    assert e.value.node == "actuator" and "interlock: stroke of base." in e.value.reason
+    rec = read_run(tmp_path / cfg.run_id / "run.mcap")
+    abort = rec.metadata["abort"]
+    assert abort["node"] == "actuator" and abort["reason"] == e.value.reason
+    # the file holds every step up to the fault
+    steps = [m.step for m in rec.messages[keys.signal(cfg.run_id, "actuator", "physical", "achieved")]]
+    assert steps == list(range(len(steps))) and len(steps) >= int(abort["step"])
+
+
+@pytest.mark.parametrize(
+    ("limits", "needle"),
+    [({"force_N": 5.0}, "interlock: load cell base.F_x"), ({"kinetic_energy_J": 1e-3}, "kinetic energy")],
+)
+def test_load_cell_and_divergence_interlocks(limits: dict[str, float], needle: str) -> None:
+    from hybridlab.errors import RunError
+    from hybridlab.nodes.config import Limits
+
+    cfg = RunConfig(run_id="lim", system="HS1", duration=1.0, limits=Limits(**limits))
+    with pytest.raises(RunError, match=needle):
+        run_inprocess(cfg)
+
+
+def test_bad_limits_are_one_line_errors() -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "hybridlab.cli", "run", "--max-stroke", "0.1,-2"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert (
+        done.returncode == 2 and "--max-stroke" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+    )
