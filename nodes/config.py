@@ -89,8 +89,15 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         problems: list[str] = []
-        if self.system not in SPLITS:
+        if not isinstance(self.system, str) or self.system not in SPLITS:
             problems.append(f"system = {self.system!r} (expected one of {', '.join(SPLITS)})")
+        for name in ("realtime", "inertia_compensation"):
+            if not isinstance(getattr(self, name), bool):
+                problems.append(f"{name} = {getattr(self, name)!r} must be true or false")
+        if not isinstance(self.limits, Limits):
+            problems.append(f"limits = {self.limits!r} must be an object of limits")
+        if not isinstance(self.params, CraneParameters):
+            problems.append(f"params = {self.params!r} must be an object of crane parameters")
         for name in ("dt", "duration", "dt_out", "max_substep", "step_deadline", "startup_timeout"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:

@@ -7,6 +7,8 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.errors import ConfigError
@@ -113,3 +115,36 @@ def test_inprocess_runs_are_deterministic() -> None:
     a, b = run_inprocess(cfg), run_inprocess(cfg)
     for r in a.states:
         assert np.array_equal(a.states[r], b.states[r])
+
+
+_JSON = st.recursive(
+    st.none() | st.booleans() | st.integers(-10, 10) | st.floats(allow_nan=True) | st.text(max_size=8),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=8), inner, max_size=3),
+    max_leaves=8,
+)
+_KEYS = st.sampled_from(
+    [
+        "run_id",
+        "system",
+        "dt",
+        "duration",
+        "dt_out",
+        "max_substep",
+        "extrapolation",
+        "step_deadline",
+        "limits",
+        "params",
+        "realtime",
+        "bogus",
+    ]
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.dictionaries(_KEYS, _JSON, max_size=6) | _JSON)
+def test_any_json_gives_a_config_or_a_config_error(data: object) -> None:
+    """Property: arbitrary JSON never escapes as anything but ConfigError (one message per problem)."""
+    try:
+        RunConfig.from_dict(data)
+    except ConfigError as e:
+        assert e.problems and all(isinstance(p, str) and "\n" not in p for p in e.problems)
