@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -176,9 +178,21 @@ def test_a_stalled_node_is_named_after_the_step_deadline(victim: str, tmp_path: 
                 pids = json.loads(pids_file.read_text() or "{}")
             time.sleep(0.05)
         assert pids
-        time.sleep(3.0)  # well into the run
+        lines: list[str] = []
+        assert proc.stderr is not None
+        reader = threading.Thread(target=lambda: lines.extend(iter(proc.stderr.readline, "")), daemon=True)
+        reader.start()
+        # freeze it only once the run steps (before that the startup timeout applies, and a frozen
+        # process is noticed by its lease instead): the launcher prints progress every 10 %
+        while time.monotonic() < deadline + 60 and not any(
+            re.match(r"progress: step [1-9]", ln) for ln in lines
+        ):
+            assert proc.poll() is None, "".join(lines)
+            time.sleep(0.05)
         os.kill(pids[victim], signal.SIGSTOP)  # frozen: its sockets stay open, only the deadline sees it
-        _out, err = proc.communicate(timeout=60)
+        proc.wait(timeout=60)
+        reader.join(10)
+        err = "".join(lines)
     finally:
         for pid in pids.values():
             if _alive(pid):
