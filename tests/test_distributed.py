@@ -32,6 +32,35 @@ def test_distributed_run_equals_the_inprocess_lockstep_run_bit_for_bit(system: s
         assert np.array_equal(res.trajectory.states[role], states), role
 
 
+def _stderr_lines(proc: subprocess.Popen[str]) -> list[str]:
+    """The process's stderr lines as they come, collected by a daemon thread."""
+    lines: list[str] = []
+    assert proc.stderr is not None
+    stream = proc.stderr
+    reader = threading.Thread(target=lambda: lines.extend(iter(stream.readline, "")), daemon=True)
+    reader.start()
+    lines.append("")  # a marker: the reader's thread is lines' only other writer
+    _READERS[id(lines)] = reader
+    return lines
+
+
+_READERS: dict[int, threading.Thread] = {}
+
+
+def _joined(lines: list[str]) -> str:
+    reader = _READERS.pop(id(lines), None)
+    if reader is not None:
+        reader.join(10)
+    return "".join(lines)
+
+
+def _wait_stepping(proc: subprocess.Popen[str], lines: list[str], until: float) -> None:
+    """Until the launcher's progress shows a step past 0 (it prints every 10 % of the run)."""
+    while time.monotonic() < until and not any(re.match(r"progress: step [1-9]", ln) for ln in lines):
+        assert proc.poll() is None, "".join(lines)
+        time.sleep(0.05)
+
+
 def _alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -45,7 +74,7 @@ def _alive(pid: int) -> bool:
         return False
 
 
-@pytest.mark.parametrize("victim", ["physical", "actuator", "computational"])
+@pytest.mark.parametrize("victim", ["physical", "actuator", "computational", "recorder"])
 def test_killing_a_node_aborts_the_run_naming_it_and_leaves_nothing(victim: str, tmp_path: Path) -> None:
     run_id = f"kill-{victim}-{os.getpid()}"
     cmd = [
@@ -56,7 +85,7 @@ def test_killing_a_node_aborts_the_run_naming_it_and_leaves_nothing(victim: str,
         "--system",
         "HS1",
         "--duration",
-        "60",
+        "20",
         "--run-id",
         run_id,
         "--out",
@@ -74,18 +103,13 @@ def test_killing_a_node_aborts_the_run_naming_it_and_leaves_nothing(victim: str,
                 pids = json.loads(pids_file.read_text() or "{}")
             time.sleep(0.05)
         assert pids, "the launcher never started its nodes"
-        # wait until the run is stepping (the state samples reach the log of progress)
-        log = tmp_path / run_id / "computational.log"
-        time.sleep(0.5)
-        while time.monotonic() < deadline and proc.poll() is None:
-            if (tmp_path / run_id / "config.json").exists() and log.exists():
-                break
-            time.sleep(0.05)
-        time.sleep(1.0)
+        lines = _stderr_lines(proc)
+        _wait_stepping(proc, lines, deadline + 60)
         os.kill(pids[victim], signal.SIGKILL)
         killed = time.monotonic()
-        out, err = proc.communicate(timeout=30)
+        proc.wait(timeout=30)
         elapsed = time.monotonic() - killed
+        out, err = "", _joined(lines)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -97,6 +121,11 @@ def test_killing_a_node_aborts_the_run_naming_it_and_leaves_nothing(victim: str,
     assert "aborted" in err and victim in err.splitlines()[-1], err
     assert elapsed < 10.0  # about a second on an idle machine; the bound only guards against a hang
     assert not [r for r, pid in pids.items() if _alive(pid)]
+    from hybridlab.recorder.reader import read_run
+
+    rec = read_run(tmp_path / run_id / "run.mcap")  # readable up to the fault (salvaged if need be)
+    assert rec.count > 0
+    assert rec.recovered == (victim == "recorder")
 
 
 def test_run_command_end_to_end_prints_the_summary_and_realtime_overruns(tmp_path: Path) -> None:
@@ -158,7 +187,7 @@ def test_a_stalled_node_is_named_after_the_step_deadline(victim: str, tmp_path: 
         "--system",
         "HS1",
         "--duration",
-        "60",
+        "20",
         "--deadline",
         "0.5",
         "--run-id",
