@@ -180,6 +180,9 @@ def build_parser() -> argparse.ArgumentParser:
     z = sub.add_parser("router", help="a zenoh router as a plain process (Python session in router mode)")
     z.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
     z.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="other routers")
+    z.add_argument("--users-file", help="zenoh user:password dictionary: clients must authenticate")
+    z.add_argument("--writers", default="", help="users allowed to publish on hybridlab/** (comma list)")
+    z.add_argument("--readers", default="", help="users allowed only to subscribe to hybridlab/**")
 
     from hybridlab.record_command import add_parsers as add_record_parsers
 

@@ -98,7 +98,16 @@ def router_command(args: argparse.Namespace) -> int:
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
-    with zenoh.open(_zenoh_conf("router", args.listen, args.connect)) as session:
+    from hybridlab.interface.transport import Security, zenoh_config
+
+    security = Security(
+        users_file=args.users_file,
+        writers=[w for w in args.writers.split(",") if w],
+        readers=[r for r in args.readers.split(",") if r],
+    )
+    with zenoh.open(
+        zenoh_config(mode="router", listen=args.listen, connect=args.connect, security=security)
+    ) as session:
         print(f"router {session.info.zid()} listening on {', '.join(args.listen)}", flush=True)
         while not stop.wait(0.2):
             pass

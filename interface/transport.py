@@ -24,6 +24,7 @@ Measured on the 2-core target machine (/work/shared/MEASURED.md, peer mode, expl
 from __future__ import annotations
 
 import json
+import os
 import re
 import socket
 import time
@@ -60,6 +61,94 @@ def validate_endpoint(endpoint: object) -> str:
     return endpoint  # type: ignore[return-value]
 
 
+USER_ENV, PASSWORD_ENV = "HYBRIDLAB_ZENOH_USER", "HYBRIDLAB_ZENOH_PASSWORD"
+# every message kind zenoh's access control knows; the run's own nodes may use them all
+ACL_MESSAGES = (
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "declare_queryable",
+    "reply",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
+)
+
+
+class Security:
+    """Zenoh user/password authentication and, on a router, access control for hybridlab's keys.
+
+    A node's credentials come from the environment (HYBRIDLAB_ZENOH_USER, HYBRIDLAB_ZENOH_PASSWORD),
+    never from the repository. A router reads its users from `users_file` (zenoh's dictionary: one
+    "user:password" per line) and lets only `writers` publish, subscribe and declare liveliness on
+    hybridlab/**, `readers` only subscribe there; everything else is denied (denial is silent in zenoh:
+    a refused put simply reaches nobody).
+    """
+
+    def __init__(
+        self,
+        *,
+        user: str | None = None,
+        password: str | None = None,
+        users_file: str | None = None,
+        writers: Sequence[str] = (),
+        readers: Sequence[str] = (),
+    ) -> None:
+        problems = []
+        if (user is None) != (password is None):
+            problems.append(f"zenoh credentials need both a user and a password ({USER_ENV}, {PASSWORD_ENV})")
+        if users_file is not None and not os.path.isfile(users_file):
+            problems.append(f"users file {users_file!r} does not exist (expected lines of user:password)")
+        if (writers or readers) and users_file is None:
+            problems.append("access control (writers, readers) needs a users file to authenticate them")
+        if problems:
+            raise ConfigError(problems)
+        self.user, self.password, self.users_file = user, password, users_file
+        self.writers, self.readers = tuple(writers), tuple(readers)
+
+    @staticmethod
+    def from_env() -> Security:
+        user, password = os.environ.get(USER_ENV), os.environ.get(PASSWORD_ENV)
+        return Security(user=user or None, password=password or None)
+
+    def settings(self, mode: str) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        auth: dict[str, str] = {}
+        if self.user is not None and self.password is not None:
+            auth |= {"user": self.user, "password": self.password}
+        if self.users_file is not None:
+            auth["dictionary_file"] = self.users_file
+        if auth:
+            out["transport/auth/usrpwd"] = auth
+        if mode == "router" and (self.writers or self.readers):
+            rules, subjects, policies = [], [], []
+            for name, users, messages in (
+                ("writers", self.writers, list(ACL_MESSAGES)),
+                ("readers", self.readers, ["declare_subscriber", "declare_liveliness_subscriber"]),
+            ):
+                if users:
+                    rules.append(
+                        {
+                            "id": name,
+                            "permission": "allow",
+                            "flows": ["ingress", "egress"],
+                            "messages": messages,
+                            "key_exprs": ["hybridlab/**"],
+                        }
+                    )
+                    subjects.append({"id": name, "usernames": list(users)})
+                    policies.append({"rules": [name], "subjects": [name]})
+            out["access_control"] = {
+                "enabled": True,
+                "default_permission": "deny",
+                "rules": rules,
+                "subjects": subjects,
+                "policies": policies,
+            }
+        return out
+
+
 def zenoh_config(
     *,
     mode: Literal["peer", "client", "router"] = "peer",
@@ -67,6 +156,7 @@ def zenoh_config(
     connect: Sequence[str] = (),
     lease_ms: int = 1000,
     keep_alive: int = 4,
+    security: Security | None = None,
 ) -> zenoh.Config:
     """A zenoh configuration for one node of a run.
 
@@ -74,7 +164,9 @@ def zenoh_config(
     explicit `listen` and `connect` endpoints (tcp/HOST:PORT). `lease_ms` [ms] is how long a silent peer is
     kept (transport/link/tx/lease: a frozen peer's liveliness token goes after about that long);
     `keep_alive` keep-alive messages are sent per lease. Mode "router" makes this session a router (there
-    is no zenohd on PyPI), for the multi-machine topology. ConfigError on a bad value.
+    is no zenohd on PyPI), for the multi-machine topology. `security`: authentication and (router)
+    access control, by default the credentials in the environment (`Security.from_env`). ConfigError on
+    a bad value.
     """
     problems: list[str] = []
     if mode not in MODES:
@@ -117,6 +209,7 @@ def zenoh_config(
             "period_max_ms": 1000,
             "period_increase_factor": 2,
         }
+    settings |= (security or Security.from_env()).settings(mode)
     for key, value in settings.items():
         config.insert_json5(key, json.dumps(value))
     return config
