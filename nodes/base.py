@@ -106,8 +106,4 @@ def initial_interface(system: System, y0: np.ndarray, p: np.ndarray) -> dict[str
     return out
 
 
-def joints_of(split_cuts: list[tuple[str, str, str]]) -> tuple[str, ...]:
-    return tuple(j for j, _, _ in split_cuts)
-
-
 __all__ = ["Rows", "StepNode", "cut_sides", "initial_interface"]

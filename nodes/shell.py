@@ -30,11 +30,6 @@ from hybridlab.nodes.base import Rows, StepNode
 from hybridlab.nodes.config import RunConfig
 from hybridlab.nodes.plan import Signal
 
-SIGNAL_TYPES: dict[str, Any] = {
-    "command": msg.Command,
-    "achieved": msg.Achieved,
-    "measured_force": msg.MeasuredForce,
-}
 HELLO_PERIOD = 0.1  # s between Hello repeats until Start
 # A finished node's token may vanish before its Done arrives (different paths): wait this long for it.
 LOST_GRACE = 0.3
@@ -207,7 +202,6 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
 
 
 SPIN = float(os.environ.get("HYBRIDLAB_SPIN", "0.01"))  # s to poll (yielding the CPU) before blocking
-NAP = float(os.environ.get("HYBRIDLAB_NAP", "0"))  # fraction of the usual wait slept before polling
 
 
 BATCH_STEPS = 50  # steps of messages a node sends the recorder in one Batch
@@ -248,34 +242,18 @@ class _Log:
             self.keys, self.payloads, self.times = [], [], []
 
 
-class _Receiver:
-    """The next input: first a nap of NAP times the usual wait (a moving average), then polling for up
-    to SPIN seconds, yielding the CPU between polls, then a blocking receive.
-
-    A process that sleeps in recv() is woken from an idle CPU at ~100 us a hop on this kind of machine;
-    one that polls stays awake, but a poller that is not next in line steals the core of the node that
-    computes. Napping through the part of the wait in which the input cannot come yet does neither."""
-
-    def __init__(self, inbox: Any) -> None:
-        self.inbox = inbox
-        self.usual = 0.0
-
-    def next(self) -> Any:
-        start = time.perf_counter()
-        sample = self.inbox.try_recv()
-        if sample is None and SPIN > 0:
-            if NAP > 0 and self.usual > 2e-4:
-                time.sleep(NAP * self.usual)
-            end = time.perf_counter() + SPIN
-            while sample is None and time.perf_counter() < end:
-                sample = self.inbox.try_recv()
-                if sample is None:
-                    os.sched_yield()
-        if sample is None:
-            sample = self.inbox.recv()
-        waited = time.perf_counter() - start
-        self.usual = 0.9 * self.usual + 0.1 * min(waited, 0.01)
-        return sample
+def _next_sample(inbox: Any) -> Any:
+    """The next input: polled for up to SPIN seconds, yielding the CPU between polls, then a blocking
+    receive. A process that sleeps in recv() is woken from an idle CPU at ~100 us a hop on this kind of
+    machine; one that polls stays awake and gives way to the node that computes. (Napping through the
+    first part of the wait, so that only the node next in line polls, measured slower.)"""
+    sample = inbox.try_recv()
+    if sample is None and SPIN > 0:
+        end = time.perf_counter() + SPIN
+        while sample is None and time.perf_counter() < end:
+            os.sched_yield()
+            sample = inbox.try_recv()
+    return inbox.recv() if sample is None else sample
 
 
 def _lockstep(
@@ -326,7 +304,6 @@ def _lockstep(
     # role has sent its step-0 state): a longer deadline for it, the step deadline from then on.
     watch.deadline = max(FIRST_STEP_DEADLINE, config.step_deadline)
     watch.progress = time.monotonic()
-    receiver = _Receiver(inbox)
     pending: dict[Signal, dict[int, np.ndarray]] = {s: {} for s in node.inputs}
     by_key = {keys.signal(run, s.producer, s.consumer, s.kind): s for s in node.inputs}
     next_index: dict[Signal, int] = {s: 0 for s in node.inputs}
@@ -337,7 +314,7 @@ def _lockstep(
             if not missing:
                 return {s: pending[s].pop(i) for s, i in needed.items()}
             watch.waiting_for = missing[0].producer
-            sample = receiver.next()
+            sample = _next_sample(inbox)
             if watch.abort is not None:
                 raise watch.abort
             key = str(sample.key_expr)
@@ -370,7 +347,7 @@ def _lockstep(
     def publish(k: int, rows: Rows) -> None:
         t = config.t(k)
         for s, v in rows.items():
-            data = codec.encode(SIGNAL_TYPES[s.kind](run, k, t, s.joints, v))
+            data = codec.encode(msg.KINDS[s.kind](run, k, t, s.joints, v))  # type: ignore[call-arg]
             pubs[s].put(data)
             outbox.add(out_keys[s], data, k)
 

@@ -316,10 +316,7 @@ def _take(
                 raise CodecError(f"batch of run {batch.run_id!r} on {key!r}")
         except (CodecError, ConfigError) as e:
             stats.received += 1
-            writer.reject(key, data, now)
-            if key not in warned:
-                warned.add(key)
-                log.warning("rejected a bad batch on %s: %s", key, e)
+            _reject(writer, warned, key, data, now, "batch", e)
             return
         assert isinstance(batch, msg.Batch)
         for k, d, sent in zip(batch.keys, batch.payloads, batch.publish_times, strict=True):
@@ -353,10 +350,17 @@ def _take_bytes(
         if m.run_id != run_id:
             raise CodecError(f"message of run {m.run_id!r} on a key of run {run_id!r}")
     except (CodecError, ConfigError) as e:
-        writer.reject(key, data, now)
-        if key not in warned:
-            warned.add(key)
-            log.warning("rejected a bad message on %s (kept raw on /rejected/%s): %s", key, key, e)
+        _reject(writer, warned, key, data, now, "message", e)
         return
     writer.write(key, kind, data, now, sent, m.step)
     tracker.see(key, m)
+
+
+def _reject(
+    writer: RunWriter, warned: set[str], key: str, data: bytes, now: int, what: str, error: Exception
+) -> None:
+    """Keep bad bytes raw on /rejected/KEY and log it once per key."""
+    writer.reject(key, data, now)
+    if key not in warned:
+        warned.add(key)
+        log.warning("rejected a bad %s on %s (kept raw on /rejected/%s): %s", what, key, key, error)
