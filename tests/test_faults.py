@@ -18,40 +18,15 @@ import zenoh
 
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
-from hybridlab.interface.transport import declare_publisher, free_tcp_endpoint, zenoh_config
+from hybridlab.interface.transport import declare_publisher, zenoh_config
 from hybridlab.nodes.config import RunConfig
 from hybridlab.nodes.inprocess import run_inprocess
 from hybridlab.nodes.launcher import launch
 
 
-def _router(endpoint: str) -> subprocess.Popen[str]:
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hybridlab.cli", "router", "--listen", endpoint],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-    )
-    assert proc.stdout is not None
-    line = proc.stdout.readline()  # "router ZID listening on ..." (bounded by the test's own timeout)
-    assert "listening" in line, line
-    return proc
-
-
-def _stop(proc: subprocess.Popen[str]) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(5)
-
-
 @pytest.mark.parametrize("fault", ["repeated", "garbage"])
-def test_an_injected_message_is_detected_and_aborts_the_run(fault: str, tmp_path: Path) -> None:
-    endpoint = free_tcp_endpoint()
-    router = _router(endpoint)
+def test_an_injected_message_is_detected_and_aborts_the_run(fault: str, router: str, tmp_path: Path) -> None:
+    endpoint = router
     run = f"inject-{fault}-{os.getpid()}"
     cmd = [
         sys.executable,
@@ -91,7 +66,6 @@ def test_an_injected_message_is_detected_and_aborts_the_run(fault: str, tmp_path
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(10)
-        _stop(router)
     assert proc.returncode == 3, err
     last = err.strip().splitlines()[-1]
     if fault == "repeated":

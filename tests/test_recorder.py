@@ -8,7 +8,6 @@ process group id.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import queue
@@ -17,7 +16,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,38 +37,6 @@ from hybridlab.recorder.reader import read_run, recover
 from hybridlab.recorder.recorder import RecordStats, record
 from hybridlab.recorder.replay import publish, substitute, trajectory_from_recording
 from hybridlab.run_command import summary
-
-
-@pytest.fixture(scope="module")
-def router() -> Iterator[str]:
-    """A zenoh router process (`hybridlab router`). A router session inside this process, beside the
-    coordinator, made runs abort at step 0 about one time in five (liveliness lost, no progress)."""
-    endpoint = free_tcp_endpoint()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hybridlab.cli", "router", "--listen", endpoint],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        lines: queue.Queue[str] = queue.Queue()
-        threading.Thread(
-            target=lambda: lines.put(proc.stdout.readline() if proc.stdout else ""), daemon=True
-        ).start()
-        try:
-            assert lines.get(timeout=30).startswith("router"), "the router did not start"
-        except queue.Empty:
-            pytest.fail("the router did not start within 30 s")
-        yield endpoint
-    finally:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(5)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(5)
 
 
 class _Recorder:

@@ -9,10 +9,10 @@ cannot inject a command (its put reaches nobody), and the lab's own nodes run a 
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -20,47 +20,17 @@ import zenoh
 
 from hybridlab.errors import ConfigError
 from hybridlab.interface import keys
-from hybridlab.interface.transport import PASSWORD_ENV, USER_ENV, Security, free_tcp_endpoint, zenoh_config
+from hybridlab.interface.transport import PASSWORD_ENV, USER_ENV, Security, zenoh_config
 
 LAB, GUEST = ("lab", "lab-secret-1"), ("guest", "guest-secret-2")
 
 
 @pytest.fixture
-def router(tmp_path: Path):  # type: ignore[no-untyped-def]
+def router(tmp_path: Path, make_router: Callable[..., str]) -> str:
     users = tmp_path / "users.txt"  # made by the test, as a deployment's secret would be
     users.write_text(f"{LAB[0]}:{LAB[1]}\n{GUEST[0]}:{GUEST[1]}\n")
-    endpoint = free_tcp_endpoint()
     env = {k: v for k, v in os.environ.items() if k not in (USER_ENV, PASSWORD_ENV)}
-    proc = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "hybridlab.cli",
-            "router",
-            "--listen",
-            endpoint,
-            "--users-file",
-            str(users),
-            "--writers",
-            LAB[0],
-            "--readers",
-            GUEST[0],
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        start_new_session=True,
-        env=env,
-    )
-    assert proc.stdout is not None
-    assert "listening" in proc.stdout.readline()
-    yield endpoint
-    os.killpg(proc.pid, signal.SIGTERM)
-    try:
-        proc.wait(10)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait(5)
+    return make_router("--users-file", str(users), "--writers", LAB[0], "--readers", GUEST[0], env=env)
 
 
 def _client(endpoint: str, cred: tuple[str, str] | None) -> zenoh.Session:
