@@ -11,62 +11,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-RING = r"""
-import sys, time, zenoh
-from hybridlab.interface.transport import zenoh_config, declare_publisher, is_matching
-me, n, steps = int(sys.argv[1]), 3, int(sys.argv[2])
-eps = sys.argv[3].split(",")
-conf = zenoh_config(listen=[eps[me]], connect=[e for i, e in enumerate(eps) if i != me])
-with zenoh.open(conf) as s:
-    sub = s.declare_subscriber(f"bench/ring/{me}")
-    pub = declare_publisher(s, f"bench/ring/{(me + 1) % n}")
-    t_end = time.monotonic() + 30
-    while not is_matching(pub) and time.monotonic() < t_end:
-        time.sleep(0.01)
-    time.sleep(0.5)
-    payload = bytes(100)
-    t0 = time.perf_counter()
-    if me == 0:
-        pub.put(payload)
-    for k in range(steps):
-        sub.recv()
-        if me != 0 or k < steps - 1:
-            pub.put(payload)
-    if me == 0:
-        print(steps / (time.perf_counter() - t0))
-"""
-
-
-def bare_ring(steps: int) -> float:
-    from hybridlab.interface.transport import free_tcp_endpoint, low_latency_runtime_env
-
-    eps = ",".join(free_tcp_endpoint() for _ in range(3))
-    env = os.environ | low_latency_runtime_env()
-    procs = [
-        subprocess.Popen(
-            [sys.executable, "-c", RING, str(i), str(steps), eps],
-            stdout=subprocess.PIPE,
-            text=True,
-            env=env,
-            start_new_session=True,
-        )
-        for i in (1, 2, 0)
-    ]
-    try:
-        out = procs[-1].communicate(timeout=120)[0]
-    finally:
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                os.killpg(p.pid, 9)
-    return float(out.strip())
+from bench_ring import ring_rate  # beside this file: the bare zenoh ring
 
 
 def main() -> None:
@@ -88,7 +37,7 @@ def main() -> None:
     dist = cfg.steps / res.trajectory.wall_time
     dist_bare = cfg.steps / bare.trajectory.wall_time
     one = run_inprocess(cfg)
-    ring = bare_ring(cfg.steps)
+    ring = ring_rate(cfg.steps)  # blocking receive, no work: the transport alone
     print(f"{args.system}, {cfg.steps} steps of dt = {cfg.dt:g} s")
     print(
         f"distributed lockstep   {dist:8,.0f} steps/s  with the recorder "

@@ -22,59 +22,80 @@ from hybridlab.interface.transport import (
     zenoh_config,
 )
 
-if len(sys.argv) < 2 or sys.argv[1] == "main":
-    for work in (0, 30, 80):
-        for spin in ("0", "1"):
-            eps = ",".join(free_tcp_endpoint() for _ in range(3))
-            env = os.environ | low_latency_runtime_env()
-            procs = [
-                subprocess.Popen(
-                    [sys.executable, __file__, str(i), "5000", eps, str(work), spin],
-                    stdout=subprocess.PIPE,
-                    text=True,
-                    env=env,
-                    start_new_session=True,
-                )
-                for i in (1, 2, 0)
-            ]
-            out = procs[-1].communicate(timeout=120)[0]
-            for p in procs:
+
+def ring_rate(steps: int, work_us: float = 0.0, spin: bool = False) -> float:
+    """Steps/s of a 3-process ring, one 100-byte message per hop, `work_us` of busy work per hop."""
+    eps = ",".join(free_tcp_endpoint() for _ in range(3))
+    env = os.environ | low_latency_runtime_env()
+    procs = [
+        subprocess.Popen(
+            [sys.executable, __file__, str(i), str(steps), eps, str(work_us), "1" if spin else "0"],
+            stdout=subprocess.PIPE,
+            text=True,
+            env=env,
+            start_new_session=True,
+        )
+        for i in (1, 2, 0)
+    ]
+    try:
+        out = procs[-1].communicate(timeout=120)[0]
+    finally:
+        for p in procs:
+            try:
                 p.wait(20)
-            print(f"work={work}us spin={spin}: {float(out):.0f} steps/s")
-    sys.exit()
-me, n, steps = int(sys.argv[1]), 3, int(sys.argv[2])
-eps = sys.argv[3].split(",")
-work = float(sys.argv[4]) * 1e-6
-spin = sys.argv[5] == "1"
-conf = zenoh_config(listen=[eps[me]], connect=[e for i, e in enumerate(eps) if i != me])
-with zenoh.open(conf) as s:
-    sub = s.declare_subscriber(f"bench/ring/{me}")
-    pub = declare_publisher(s, f"bench/ring/{(me + 1) % n}")
-    t_end = time.monotonic() + 30
-    while not is_matching(pub) and time.monotonic() < t_end:
-        time.sleep(0.01)
-    time.sleep(0.5)
-    payload = bytes(100)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, 9)
+    return float(out)
 
-    def recv():
-        if spin:
-            end = time.perf_counter() + 0.01
-            while time.perf_counter() < end:
-                x = sub.try_recv()
-                if x is not None:
-                    return x
-                os.sched_yield()
-        return sub.recv()
 
-    t0 = time.perf_counter()
-    if me == 0:
-        pub.put(payload)
-    for k in range(steps):
-        recv()
-        e = time.perf_counter() + work
-        while time.perf_counter() < e:
-            pass
-        if me != 0 or k < steps - 1:
+def member(me: int, steps: int, eps: list[str], work: float, spin: bool) -> None:
+    """One process of the ring; process 0 starts it and prints the rate."""
+    n = 3
+    conf = zenoh_config(listen=[eps[me]], connect=[e for i, e in enumerate(eps) if i != me])
+    with zenoh.open(conf) as s:
+        sub = s.declare_subscriber(f"bench/ring/{me}")
+        pub = declare_publisher(s, f"bench/ring/{(me + 1) % n}")
+        t_end = time.monotonic() + 30
+        while not is_matching(pub) and time.monotonic() < t_end:
+            time.sleep(0.01)
+        time.sleep(0.5)
+        payload = bytes(100)
+
+        def recv():  # type: ignore[no-untyped-def]
+            if spin:
+                end = time.perf_counter() + 0.01
+                while time.perf_counter() < end:
+                    x = sub.try_recv()
+                    if x is not None:
+                        return x
+                    os.sched_yield()
+            return sub.recv()
+
+        t0 = time.perf_counter()
+        if me == 0:
             pub.put(payload)
-    if me == 0:
-        print(steps / (time.perf_counter() - t0))
+        for k in range(steps):
+            recv()
+            e = time.perf_counter() + work
+            while time.perf_counter() < e:
+                pass
+            if me != 0 or k < steps - 1:
+                pub.put(payload)
+        if me == 0:
+            print(steps / (time.perf_counter() - t0))
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 2 or sys.argv[1] == "main":
+        for work_us in (0, 30, 80):
+            for spin in (False, True):
+                rate = ring_rate(5000, work_us, spin)
+                print(f"work={work_us}us spin={int(spin)}: {rate:.0f} steps/s")
+    else:
+        member(
+            int(sys.argv[1]),
+            int(sys.argv[2]),
+            sys.argv[3].split(","),
+            float(sys.argv[4]) * 1e-6,
+            sys.argv[5] == "1",
+        )
