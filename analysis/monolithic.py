@@ -176,6 +176,5 @@ def simulate(
     # How close the payload came to the pole of its spherical coordinates (paper-notes N10).
     stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
     observed = np.empty((t_eval.size, len(sys_.observables)))
-    for i, ti in enumerate(t_eval):
-        sys_.module.observe(ti, y[i], p, ideal, observed[i])
+    sys_.module.observe_series(t_eval, np.ascontiguousarray(y), p, ideal, observed)
     return Solution(sys_, params, t_eval, y, observed, ideal, wall, stats)

@@ -362,7 +362,12 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
             L.append(f"    out[{fb}:{fb + 3}] = lam[{3 * cut_index[joint]}:{3 * cut_index[joint] + 3}]")
         else:
             L.append(f"    out[{fb}:{fb + 3}] = 0.0")
-    L.append("    out[30] = T\n    out[31] = U\n")
+    L.append("    out[30] = T\n    out[31] = U\n\n")
+    L.append("@njit(cache=True)\ndef observe_series(t, y, p, ideal, out):")
+    L.append(
+        f'    """Writes out[k, :{len(obs)}] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, {n_y})."""'
+    )
+    L.append("    for k in range(t.shape[0]):\n        observe(t[k], y[k], p, ideal, out[k])\n")
     return "\n".join(L)
 
 

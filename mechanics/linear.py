@@ -187,6 +187,13 @@ class LinearEquations:
         tp, up = lk.energy_P(x_p, v_p, p)
         out[15], out[16] = tc + tp, uc + up
 
+    def observe_series(
+        self, t: np.ndarray, y: np.ndarray, p: np.ndarray, ideal: bool, out: np.ndarray
+    ) -> None:
+        """`observe` at every row: out[k] at (t[k], y[k]); t (m,), y (m, N_STATE), out (m, n_obs)."""
+        for k in range(t.shape[0]):
+            self.observe(float(t[k]), y[k], p, ideal, out[k])
+
 
 @dataclass(frozen=True)
 class LinearSystem:

@@ -46,6 +46,5 @@ class Trajectory:
             for k in range(n):
                 y[:, 2 * nq + 9 * k : 2 * nq + 9 * k + 9] = x[:, :, k, :].reshape(len(self.t), 9)
         observed = np.empty((len(self.t), len(sys_.observables)))
-        for i, ti in enumerate(self.t):
-            sys_.module.observe(ti, y[i], p, False, observed[i])
+        sys_.module.observe_series(np.ascontiguousarray(self.t, dtype=float), y, p, False, observed)
         return Solution(sys_, cfg.params, self.t, y, observed, False, self.wall_time, {})

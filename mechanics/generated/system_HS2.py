@@ -166,3 +166,10 @@ def observe(t, y, p, ideal, out):
     out[27:30] = lam[0:3]
     out[30] = T
     out[31] = U
+
+
+@njit(cache=True)
+def observe_series(t, y, p, ideal, out):
+    """Writes out[k, :32] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, 39)."""
+    for k in range(t.shape[0]):
+        observe(t[k], y[k], p, ideal, out[k])

@@ -209,3 +209,10 @@ def observe(t, y, p, ideal, out):
     out[27:30] = lam[3:6]
     out[30] = T
     out[31] = U
+
+
+@njit(cache=True)
+def observe_series(t, y, p, ideal, out):
+    """Writes out[k, :32] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, 54)."""
+    for k in range(t.shape[0]):
+        observe(t[k], y[k], p, ideal, out[k])
