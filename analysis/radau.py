@@ -1,6 +1,6 @@
-"""Adaptive Radau IIA integrator (implicit Runge-Kutta, order 5, 3 stages) running entirely in numba.
+"""Adaptive Radau IIA integrator (implicit Runge-Kutta: 3 stages, order 5, or 5 stages, order 9) in numba.
 
-The method is the three-stage Radau IIA collocation scheme of order 5 (stage order 3, L-stable) in the
+The default method is the three-stage Radau IIA collocation scheme of order 5 (stage order 3, L-stable) in the
 implementation of Hairer & Wanner, *Solving Ordinary Differential Equations II: Stiff and
 Differential-Algebraic Problems*, Sec. IV.8 (code RADAU5).  The algorithm is a line-by-line port of
 SciPy's ``scipy/integrate/_ivp/radau.py`` (SciPy 1.17), with the same constants:
@@ -26,6 +26,27 @@ output) runs in nopython code, split into small jitted functions, so a step cost
 real and complex iteration matrices are factored by a small partial-pivoting LU written here (dense, for
 n up to a few hundred); the factors are reused for many solves.  Memory is O(n^2 + len(t_eval) n): the
 solution is only stored at ``t_eval``, evaluated from the collocation polynomial of the step covering it.
+
+The five-stage method (``stages=5``: order 9, stage order 5, L-stable; RADAU's ``NS = 5``, Hairer &
+Wanner II, Sec. IV.8, and Hairer & Wanner, J. Comput. Appl. Math. 111 (1999) 93-111) runs through the same
+core, which takes the method's constants as an argument (``_METHODS``; for s = 5 computed in numpy at
+import by :mod:`hybridlab.analysis.radau_tableau`, which reproduces the 3-stage constants above and
+Hairer's ``COERCV``/``COERTV`` values, see the tests).  Per Newton iteration it evaluates ``fun`` at the 5
+nodes and solves one real ``(mu_real/h I - J)`` and two complex ``((alpha_k - i beta_k)/h I - J)`` systems
+(3 LU factorisations counted in ``nlu``; ``second_order`` reduces all three).  As in RADAU for ``NS = 5``:
+the embedded error estimate of order 5, ``(mu_real/h I - J)^-1 (f + Z E / h)`` with Hairer's ``DD1..DD5``
+as ``E`` (and the same stiff filter after a rejection), step-size exponent ``1/6`` in the Gustafsson
+controller (and the initial step), Newton tolerance ``max(10 eps / rtol, min(0.03, rtol^(2/3)))``
+(``FNEWT``, exponent ``(s - 1) / (s + 1)``), five Newton iterations more than the 3-stage method (``NIT +
+5``: 11), and, from the third iteration on, the contraction estimated by the geometric mean of the last
+two increment ratios (RADAU's ``THETA``; scipy's 3-stage code takes the last ratio alone; on the crane the
+5-stage contraction alternates between fast and slow iterations, and the mean halves its Jacobians and
+LUs).  The Newton guess is the extrapolated degree-5 collocation polynomial.  Unlike RADAU, ``rtol`` is not
+transformed (RADAU holds the estimate to ``0.1 rtol^((s+1)/(2s))``): the order-5 estimate is held to
+``rtol`` itself, as scipy holds the order-3 estimate of the 3-stage method, so at the same ``rtol`` the
+5-stage solution is much more accurate (HS1 to t = 1000: L2 error ~2e-5 at rtol 1e-7, where the 3-stage
+method needs rtol 1e-8 for 6e-5); compare the methods at equal accuracy
+(``benchmarks/bench_radau_stages.py``).
 
 Callbacks (both must be numba ``@njit`` functions; they write into the last argument, no allocation)::
 
@@ -79,6 +100,8 @@ import numpy as np
 from numba import njit, types
 from numba.core.dispatcher import Dispatcher
 
+from hybridlab.analysis.radau_tableau import radau_iia
+
 __all__ = ["RadauResult", "solve_radau"]
 
 # --- method constants (SciPy's radau.py) -------------------------------------------------------------
@@ -101,8 +124,6 @@ TI = np.array(
         [0.50287263494578682, -2.57192694985560522, 0.59603920482822492],
     ]
 )
-TI_REAL = TI[0].copy()
-TI_COMPLEX = TI[1] + 1j * TI[2]
 P = np.array(
     [
         [13 / 3 + 7 * S6 / 3, -23 / 3 - 22 * S6 / 3, 10 / 3 + 5 * S6],
@@ -113,6 +134,49 @@ P = np.array(
 NEWTON_MAXITER = 6
 MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
+# radau.f allows NS = 5 five Newton iterations more than NS = 3 (NIT + 5; 12 with its default NIT = 7)
+NEWTON_MAXITER_5 = NEWTON_MAXITER + 5
+
+
+def _method(
+    c: np.ndarray,
+    t: np.ndarray,
+    ti: np.ndarray,
+    e: np.ndarray,
+    p: np.ndarray,
+    mu_real: float,
+    mu_complex: np.ndarray,
+    newton_maxiter: int,
+    mean_rate: bool,
+) -> tuple:
+    """The constants of an s-stage method as the core takes them (``_METHOD_TYPE``).
+
+    ``(c, T, TI, TI_complex, E, P, mu_real, mu_complex, newton_maxiter, mean_rate)`` with ``TI_complex[k] =
+    TI[2k+1] + i TI[2k+2]``, the rows of ``TI`` that give the unknown of complex pair ``k``, and
+    ``mean_rate`` the choice of Newton contraction estimate (:func:`_solve_collocation`).
+    """
+    ti_complex = ti[1::2] + 1j * ti[2::2]
+    arrays = (c, t, ti, ti_complex, e, p)
+    c_, t_, ti_, tic_, e_, p_ = (np.ascontiguousarray(a) for a in arrays)
+    mu_c = np.ascontiguousarray(mu_complex, dtype=np.complex128)
+    return (c_, t_, ti_, tic_, e_, p_, float(mu_real), mu_c, int(newton_maxiter), bool(mean_rate))
+
+
+_TABLEAU_5 = radau_iia(5)
+_METHODS = {
+    3: _method(C, T, TI, E, P, MU_REAL, np.array([MU_COMPLEX]), NEWTON_MAXITER, False),
+    5: _method(
+        _TABLEAU_5.c,
+        _TABLEAU_5.t,
+        _TABLEAU_5.ti,
+        _TABLEAU_5.e,
+        _TABLEAU_5.p,
+        _TABLEAU_5.mu_real,
+        _TABLEAU_5.mu_complex,
+        NEWTON_MAXITER_5,
+        True,
+    ),
+}
 
 # --- finite-difference Jacobian constants (SciPy's common.py) ----------------------------------------
 EPS = float(np.finfo(float).eps)
@@ -147,6 +211,20 @@ _vec = types.float64[::1]
 _mat = types.float64[:, ::1]
 FUN_SIGNATURE = types.void(_f8, _vec, _vec, _vec)
 JAC_SIGNATURE = types.void(_f8, _vec, _vec, _mat)
+_METHOD_TYPE = types.Tuple(
+    (
+        _vec,
+        _mat,
+        _mat,
+        types.complex128[:, ::1],
+        _vec,
+        _mat,
+        _f8,
+        types.complex128[::1],
+        types.int64,
+        types.boolean,
+    )
+)
 _CORE_SIGNATURE = types.float64(
     types.FunctionType(FUN_SIGNATURE),  # fun
     types.FunctionType(JAC_SIGNATURE),  # jac
@@ -164,6 +242,7 @@ _CORE_SIGNATURE = types.float64(
     _vec,  # fd_scale (empty: scipy's adaptive finite differences)
     types.int64,  # min_jac_age
     types.int64,  # m1 (second-order structure; 0: none)
+    _METHOD_TYPE,  # method constants (_METHODS[stages])
     _mat,  # y_out
     types.int64[::1],  # counters
 )
@@ -278,13 +357,22 @@ def _factorize_one(jac_mat, m_over_h, lu, piv, coupling, scale):
 
 
 @_jit
-def _factorize(jac_mat, h, it_r, it_c):
-    """Factor the real ``MU_REAL/h I - J`` and the complex ``MU_COMPLEX/h I - J`` iteration matrices.
+def _pair(it_c, k):
+    """The factors ``(lu, piv, coupling, scale)`` of complex pair ``k`` from the stacked arrays ``it_c``."""
+    return it_c[0][k], it_c[1][k], it_c[2][k], it_c[3][k]
 
-    ``it_r``/``it_c`` are the tuples ``(lu, piv, coupling, scale)`` of :func:`_factorize_one`.
+
+@_jit
+def _factorize(jac_mat, h, mu_real, mu_complex, it_r, it_c):
+    """Factor the real ``mu_real/h I - J`` and the complex ``mu_complex[k]/h I - J`` iteration matrices.
+
+    ``it_r`` is the tuple ``(lu, piv, coupling, scale)`` of :func:`_factorize_one`; ``it_c`` the same
+    arrays stacked over the complex pairs (a leading axis of length ``(s - 1) / 2``).
     """
-    _factorize_one(jac_mat, MU_REAL / h, it_r[0], it_r[1], it_r[2], it_r[3])
-    _factorize_one(jac_mat, MU_COMPLEX / h, it_c[0], it_c[1], it_c[2], it_c[3])
+    _factorize_one(jac_mat, mu_real / h, it_r[0], it_r[1], it_r[2], it_r[3])
+    for k in range(mu_complex.shape[0]):
+        lu, piv, coupling, scale = _pair(it_c, k)
+        _factorize_one(jac_mat, mu_complex[k] / h, lu, piv, coupling, scale)
 
 
 @_jit
@@ -335,20 +423,20 @@ def _scaled_rms(x, scale):
 
 
 @_jit
-def _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old, use_old):
-    """Gustafsson's predictive step-size factor (scipy's ``predict_factor``)."""
+def _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old, use_old, expo):
+    """Gustafsson's predictive step-size factor (scipy's ``predict_factor``); ``expo = 1 / (s + 1)``."""
     if not use_old or error_norm == 0.0:
         multiplier = 1.0
     else:
-        multiplier = h_abs / h_abs_old * (error_norm_old / error_norm) ** 0.25
+        multiplier = h_abs / h_abs_old * (error_norm_old / error_norm) ** expo
     if error_norm == 0.0:
         return np.inf
-    return min(1.0, multiplier) * error_norm**-0.25
+    return min(1.0, multiplier) * error_norm**-expo
 
 
 @_jit
-def _select_initial_step(fun, t0, y0, t_bound, max_step, f0, direction, rtol, atol, params, y1, f1):
-    """Empirical initial step (Hairer, Norsett & Wanner I, Sec. II.4) for error order 3."""
+def _select_initial_step(fun, t0, y0, t_bound, max_step, f0, direction, rtol, atol, params, y1, f1, expo):
+    """Empirical initial step (Hairer, Norsett & Wanner I, Sec. II.4) for error order s, expo = 1/(s+1)."""
     n = y0.shape[0]
     interval_length = abs(t_bound - t0)
     if interval_length == 0.0:
@@ -371,7 +459,7 @@ def _select_initial_step(fun, t0, y0, t_bound, max_step, f0, direction, rtol, at
         sc = atol[j] + abs(y0[j]) * rtol
         d2 += ((f1[j] - f0[j]) / sc) ** 2
     d2 = np.sqrt(d2 / n) / h0
-    h1 = max(1e-6, h0 * 1e-3) if (d1 <= 1e-15 and d2 <= 1e-15) else (0.01 / max(d1, d2)) ** 0.25
+    h1 = max(1e-6, h0 * 1e-3) if (d1 <= 1e-15 and d2 <= 1e-15) else (0.01 / max(d1, d2)) ** expo
     return min(100 * h0, h1, interval_length, max_step)
 
 
@@ -476,44 +564,74 @@ def _eval_jac(fun, jac, use_jac, t, y, f, params, atol, flags, vec, jac_mat, cou
 # one step
 # =====================================================================================================
 @_jit
-def _starting_guess(z0, t, h, y, sol_t_old, sol_h, sol_y_old, q, has_sol):
-    """Newton starting guess ``Z0 = sol(t + h C) - y`` from the previous dense output (zero at start)."""
-    n = y.shape[0]
-    if not has_sol:
-        for i in range(3):
-            for j in range(n):
-                z0[i, j] = 0.0
-        return
-    for i in range(3):
-        x = (t + h * C[i] - sol_t_old) / sol_h
-        x2 = x * x
-        x3 = x2 * x
-        for j in range(n):
-            z0[i, j] = sol_y_old[j] + q[j, 0] * x + q[j, 1] * x2 + q[j, 2] * x3 - y[j]
+def _collocation_polynomial(x, sol_y_old, q, j):
+    """Component ``j`` of the collocation polynomial ``y_old + sum_k Q[j, k] x^(k+1)`` of the last step."""
+    v = sol_y_old[j]
+    xp = x
+    for k in range(q.shape[1]):
+        v += q[j, k] * xp
+        xp *= x
+    return v
 
 
 @_jit
-def _newton_increment(f_st, w, h, it_r, it_c, dw, f_real, f_complex):
-    """Solve the transformed linear systems for the Newton increment ``dW`` (3, n)."""
+def _starting_guess(z0, t, h, y, sol_t_old, sol_h, sol_y_old, q, has_sol, c):
+    """Newton starting guess ``Z0 = sol(t + h c) - y`` from the previous dense output (zero at start)."""
+    n = y.shape[0]
+    s = c.shape[0]
+    if not has_sol:
+        for i in range(s):
+            for j in range(n):
+                z0[i, j] = 0.0
+        return
+    for i in range(s):
+        x = (t + h * c[i] - sol_t_old) / sol_h
+        for j in range(n):
+            z0[i, j] = _collocation_polynomial(x, sol_y_old, q, j) - y[j]
+
+
+@_jit
+def _newton_increment(f_st, w, h, method, it_r, it_c, dw, f_real, f_complex):
+    """Solve the transformed linear systems for the Newton increment ``dW`` (s, n).
+
+    Row 0 of ``W`` goes with the real eigenvalue, rows ``2k+1`` and ``2k+2`` are the real and imaginary
+    parts of the unknown of complex pair ``k``.
+    """
+    _, _, ti, ti_complex, _, _, mu_real, mu_complex, _, _ = method
     n = w.shape[1]
-    m_real = MU_REAL / h
-    m_complex = MU_COMPLEX / h
+    s = w.shape[0]
+    m_real = mu_real / h
     for j in range(n):
-        f_real[j] = (
-            TI_REAL[0] * f_st[0, j] + TI_REAL[1] * f_st[1, j] + TI_REAL[2] * f_st[2, j] - m_real * w[0, j]
-        )
-        f_complex[j] = (
-            TI_COMPLEX[0] * f_st[0, j]
-            + TI_COMPLEX[1] * f_st[1, j]
-            + TI_COMPLEX[2] * f_st[2, j]
-            - m_complex * (w[1, j] + 1j * w[2, j])
-        )
+        v = 0.0
+        for i in range(s):
+            v += ti[0, i] * f_st[i, j]
+        f_real[j] = v - m_real * w[0, j]
     _solve_iteration(it_r, f_real)
-    _solve_iteration(it_c, f_complex)
     for j in range(n):
         dw[0, j] = f_real[j]
-        dw[1, j] = f_complex[j].real
-        dw[2, j] = f_complex[j].imag
+    for k in range(mu_complex.shape[0]):
+        m_complex = mu_complex[k] / h
+        for j in range(n):
+            v = 0j
+            for i in range(s):
+                v += ti_complex[k, i] * f_st[i, j]
+            f_complex[j] = v - m_complex * (w[2 * k + 1, j] + 1j * w[2 * k + 2, j])
+        _solve_iteration(_pair(it_c, k), f_complex)
+        for j in range(n):
+            dw[2 * k + 1, j] = f_complex[j].real
+            dw[2 * k + 2, j] = f_complex[j].imag
+
+
+@_jit
+def _transform(mat, x, out):
+    """``out = mat @ x`` for ``mat`` (s, s) and ``x``, ``out`` (s, n)."""
+    s = x.shape[0]
+    for i in range(s):
+        for j in range(x.shape[1]):
+            v = 0.0
+            for k in range(s):
+                v += mat[i, k] * x[k, j]
+            out[i, j] = v
 
 
 @_jit
@@ -525,6 +643,7 @@ def _solve_collocation(
     z0,
     scale,
     tol,
+    method,
     it_r,
     it_c,
     params,
@@ -539,43 +658,48 @@ def _solve_collocation(
 ):
     """Simplified Newton iteration for the collocation system (scipy's ``solve_collocation_system``).
 
-    On return ``z`` (3, n) holds the stage increments ``Y_i - y``.  Returns (converged, n_iter, rate);
-    ``rate`` is nan when fewer than two iterations were made.
+    The contraction ``rate`` is the ratio of the last two increment norms (scipy), or with ``mean_rate``
+    from the third iteration on the geometric mean of the last two ratios (RADAU's ``THETA``).  On return
+    ``z`` (s, n) holds the stage increments ``Y_i - y``.  Returns (converged, n_iter, rate); ``rate`` is
+    nan when fewer than two iterations were made.
     """
+    c, t_mat, ti, _, _, _, _, _, maxiter, mean_rate = method
     n = y.shape[0]
-    for i in range(3):
+    s = c.shape[0]
+    _transform(ti, z0, w)
+    for i in range(s):
         for j in range(n):
-            w[i, j] = TI[i, 0] * z0[0, j] + TI[i, 1] * z0[1, j] + TI[i, 2] * z0[2, j]
             z[i, j] = z0[i, j]
     dw_norm_old = 0.0
+    ratio_old = 0.0
     has_old = False
     converged = False
     rate = np.nan
     k = 0
-    for k in range(NEWTON_MAXITER):
-        for i in range(3):
+    for k in range(maxiter):
+        for i in range(s):
             for j in range(n):
                 ytmp[j] = y[j] + z[i, j]
-            fun(t + h * C[i], ytmp, params, f_st[i])
-        counters[K_NFEV] += 3
+            fun(t + h * c[i], ytmp, params, f_st[i])
+        counters[K_NFEV] += s
         if not _all_finite(f_st):
             break
-        _newton_increment(f_st, w, h, it_r, it_c, dw, f_real, f_complex)
-        s = 0.0
-        for i in range(3):
+        _newton_increment(f_st, w, h, method, it_r, it_c, dw, f_real, f_complex)
+        dw_norm = 0.0
+        for i in range(s):
             for j in range(n):
-                s += (dw[i, j] / scale[j]) ** 2
-        dw_norm = np.sqrt(s / (3 * n))
+                dw_norm += (dw[i, j] / scale[j]) ** 2
+        dw_norm = np.sqrt(dw_norm / (s * n))
         if has_old:
-            rate = dw_norm / dw_norm_old
-            if rate >= 1 or rate ** (NEWTON_MAXITER - k) / (1 - rate) * dw_norm > tol:
+            ratio = dw_norm / dw_norm_old
+            rate = np.sqrt(ratio * ratio_old) if (mean_rate and k >= 2) else ratio
+            ratio_old = ratio
+            if rate >= 1 or rate ** (maxiter - k) / (1 - rate) * dw_norm > tol:
                 break
-        for i in range(3):
+        for i in range(s):
             for j in range(n):
                 w[i, j] += dw[i, j]
-        for i in range(3):
-            for j in range(n):
-                z[i, j] = T[i, 0] * w[0, j] + T[i, 1] * w[1, j] + T[i, 2] * w[2, j]
+        _transform(t_mat, w, z)
         if dw_norm == 0 or (has_old and rate / (1 - rate) * dw_norm < tol):
             converged = True
             break
@@ -585,15 +709,18 @@ def _solve_collocation(
 
 
 @_jit
-def _error_weights(z, h, ze):
-    """``ZE = Z^T E / h``, the combination of stage increments in the embedded error estimate."""
+def _error_weights(z, h, e, ze):
+    """``ZE = Z^T e / h``, the combination of stage increments in the embedded error estimate."""
     for j in range(z.shape[1]):
-        ze[j] = (z[0, j] * E[0] + z[1, j] * E[1] + z[2, j] * E[2]) / h
+        v = 0.0
+        for i in range(z.shape[0]):
+            v += z[i, j] * e[i]
+        ze[j] = v / h
 
 
 @_jit
 def _error_norm(it_r, f, ze, y, y_new, rtol, atol, err, scale):
-    """Embedded error ``err = (MU_REAL/h I - J)^-1 (f + ZE)``; returns its scaled RMS norm."""
+    """Embedded error ``err = (mu_real/h I - J)^-1 (f + ZE)``; returns its scaled RMS norm."""
     for j in range(y.shape[0]):
         err[j] = f[j] + ze[j]
         scale[j] = atol[j] + max(abs(y[j]), abs(y_new[j])) * rtol
@@ -603,7 +730,7 @@ def _error_norm(it_r, f, ze, y, y_new, rtol, atol, err, scale):
 
 @_jit
 def _stiff_error_norm(fun, t, y, ze, it_r, params, err, scale, ftmp, counters):
-    """Improved estimate after a rejection: ``err = (MU_REAL/h I - J)^-1 (f(t, y + err) + ZE)``."""
+    """Improved estimate after a rejection: ``err = (mu_real/h I - J)^-1 (f(t, y + err) + ZE)``."""
     for j in range(y.shape[0]):
         err[j] = y[j] + err[j]
     fun(t, err, params, ftmp)
@@ -622,20 +749,22 @@ def _write_dense(t_eval, direction, t_new, sol_t_old, sol_h, sol_y_old, q, y_out
     n = sol_y_old.shape[0]
     while i_eval < m and direction * (t_eval[i_eval] - t_new) <= 0:
         x = (t_eval[i_eval] - sol_t_old) / sol_h
-        x2 = x * x
-        x3 = x2 * x
         for j in range(n):
-            y_out[i_eval, j] = sol_y_old[j] + q[j, 0] * x + q[j, 1] * x2 + q[j, 2] * x3
+            y_out[i_eval, j] = _collocation_polynomial(x, sol_y_old, q, j)
         i_eval += 1
     counters[K_NOUT] = i_eval
 
 
 @_jit
-def _dense_coefficients(z, q):
-    """``Q = Z^T P`` (n, 3): the collocation polynomial ``y_old + Q [x, x^2, x^3]``."""
+def _dense_coefficients(z, p, q):
+    """``Q = Z^T P`` (n, s): the collocation polynomial ``y_old + Q [x, x^2, .., x^s]``."""
+    s = z.shape[0]
     for j in range(z.shape[1]):
-        for k in range(3):
-            q[j, k] = z[0, j] * P[0, k] + z[1, j] * P[1, k] + z[2, j] * P[2, k]
+        for k in range(s):
+            v = 0.0
+            for i in range(s):
+                v += z[i, j] * p[i, k]
+            q[j, k] = v
 
 
 # =====================================================================================================
@@ -666,6 +795,7 @@ def _newton_with_jac_update(
     rtol,
     atol,
     newton_tol,
+    method,
     flags,
     vec,
     stage,
@@ -688,8 +818,9 @@ def _newton_with_jac_update(
     rate = np.nan
     while not converged:
         if not flags[F_LU_VALID]:
-            _factorize(jac_mat, h, it_r, it_c)
-            counters[K_NLU] += 2
+            mu_real, mu_complex = method[6], method[7]
+            _factorize(jac_mat, h, mu_real, mu_complex, it_r, it_c)
+            counters[K_NLU] += 1 + mu_complex.shape[0]
             flags[F_LU_VALID] = True
         converged, n_iter, rate = _solve_collocation(
             fun,
@@ -699,6 +830,7 @@ def _newton_with_jac_update(
             stage[S_Z0],
             scale,
             newton_tol,
+            method,
             it_r,
             it_c,
             params,
@@ -754,6 +886,7 @@ def _attempt_step(
     atol,
     params,
     newton_tol,
+    method,
     vec,
     stage,
     fc,
@@ -768,6 +901,9 @@ def _attempt_step(
     On success ``vec[V_YNEW]`` and ``stage[S_Z]`` hold the new state and stage increments.  Returns
     (status, t_new, h_abs_used, n_iter, rate, error_norm, safety, use_old).
     """
+    c, _, _, _, e, _, _, _, maxiter, _ = method
+    s = c.shape[0]
+    expo = 1.0 / (s + 1)
     y = vec[V_Y]
     y_new = vec[V_YNEW]
     z = stage[S_Z]
@@ -799,7 +935,7 @@ def _attempt_step(
             t_new = t_bound
         h = t_new - t
         h_try = abs(h)
-        _starting_guess(stage[S_Z0], t, h, y, sol_t_old, sol_h, vec[V_SOLY], q, has_sol)
+        _starting_guess(stage[S_Z0], t, h, y, sol_t_old, sol_h, vec[V_SOLY], q, has_sol, c)
         converged, n_iter, rate = _newton_with_jac_update(
             fun,
             jac,
@@ -810,6 +946,7 @@ def _attempt_step(
             rtol,
             atol,
             newton_tol,
+            method,
             flags,
             vec,
             stage,
@@ -825,19 +962,19 @@ def _attempt_step(
             counters[K_NREJ] += 1
             continue
         for j in range(y.shape[0]):
-            y_new[j] = y[j] + z[2, j]
+            y_new[j] = y[j] + z[s - 1, j]
         ze, err, scale = vec[V_W1], vec[V_W2], vec[V_SCALE]
-        _error_weights(z, h, ze)
+        _error_weights(z, h, e, ze)
         error_norm = _error_norm(it_r, vec[V_F], ze, y, y_new, rtol, atol, err, scale)
         if rejected and error_norm > 1:
             error_norm = _stiff_error_norm(fun, t, y, ze, it_r, params, err, scale, vec[V_W3], counters)
-        safety = 0.9 * (2 * NEWTON_MAXITER + 1) / (2 * NEWTON_MAXITER + n_iter)
+        safety = 0.9 * (2 * maxiter + 1) / (2 * maxiter + n_iter)
         if np.isnan(error_norm):
             status = STATUS_NOT_FINITE
             break
         if error_norm <= 1:
             break
-        factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old)
+        factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old, expo)
         h_try *= max(MIN_FACTOR, safety * factor)
         flags[F_LU_VALID] = False
         rejected = True
@@ -862,6 +999,7 @@ def _finish_step(
     flags,
     params,
     atol,
+    method,
     vec,
     stage,
     q,
@@ -876,7 +1014,8 @@ def _finish_step(
     """
     counters[K_JAC_AGE] += 1
     recompute_jac = n_iter > 2 and rate > 1e-3 and counters[K_JAC_AGE] > min_jac_age
-    factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old)
+    p = method[5]
+    factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old, 1.0 / (p.shape[0] + 1))
     factor = min(MAX_FACTOR, safety * factor)
     if not recompute_jac and factor < 1.2:
         factor = 1.0
@@ -904,7 +1043,7 @@ def _finish_step(
             jac_mat,
             counters,
         )
-    _dense_coefficients(stage[S_Z], q)
+    _dense_coefficients(stage[S_Z], p, q)
     _copy(vec[V_Y], vec[V_SOLY])
     _copy(y_new, vec[V_Y])
     _copy(f_new, vec[V_F])
@@ -930,30 +1069,34 @@ def _radau_core(
     fd_scale,
     min_jac_age,
     m1,
+    method,
     y_out,
     counters,
 ):
     """Integrate from ``t0`` to ``t_bound`` (``!= t0``); fill ``y_out`` at ``t_eval`` and ``counters``.
 
     ``fd_scale``: empty for scipy's adaptive finite differences, else shape (n,) (fixed increments);
-    ``m1``: number of leading components with ``y[:m1]' = y[m1:2 m1]`` (0: none).
-    Returns the last time reached.
+    ``m1``: number of leading components with ``y[:m1]' = y[m1:2 m1]`` (0: none); ``method``: the
+    constants of the s-stage method (``_METHODS``).  Returns the last time reached.
     """
     n = y0.shape[0]
     nr = n - m1
+    s = method[0].shape[0]
+    n_pairs = method[7].shape[0]
+    expo = 1.0 / (s + 1)
     direction = 1.0 if t_bound > t0 else -1.0
     vec = np.empty((N_VEC, n))
-    stage = np.empty((N_STAGE, 3, n))
+    stage = np.empty((N_STAGE, s, n))
     fc = np.empty(n, dtype=np.complex128)
     jac_mat = np.empty((n, n))
     it_r = (np.empty((nr, nr)), np.empty(nr, dtype=np.int64), np.empty((nr, m1)), np.empty(1))
     it_c = (
-        np.empty((nr, nr), dtype=np.complex128),
-        np.empty(nr, dtype=np.int64),
-        np.empty((nr, m1), dtype=np.complex128),
-        np.empty(1, dtype=np.complex128),
+        np.empty((n_pairs, nr, nr), dtype=np.complex128),
+        np.empty((n_pairs, nr), dtype=np.int64),
+        np.empty((n_pairs, nr, m1), dtype=np.complex128),
+        np.empty((n_pairs, 1), dtype=np.complex128),
     )
-    q = np.zeros((n, 3))
+    q = np.zeros((n, s))
     y = vec[V_Y]
     f = vec[V_F]
     _copy(y0, y)
@@ -972,10 +1115,11 @@ def _radau_core(
         h_abs = first_step
     else:
         h_abs = _select_initial_step(
-            fun, t, y, t_bound, max_step, f, direction, rtol, atol, params, vec[V_W1], vec[V_W2]
+            fun, t, y, t_bound, max_step, f, direction, rtol, atol, params, vec[V_W1], vec[V_W2], expo
         )
         counters[K_NFEV] += 1
-    newton_tol = max(10 * EPS / rtol, min(0.03, rtol**0.5))
+    # Hairer's FNEWT = max(10 uround / rtol, min(0.03, rtol^((s - 1) / (s + 1)))) (scipy: rtol^0.5, s = 3)
+    newton_tol = max(10 * EPS / rtol, min(0.03, rtol ** ((s - 1) / (s + 1))))
     _eval_jac(
         fun,
         jac,
@@ -1022,6 +1166,7 @@ def _radau_core(
             atol,
             params,
             newton_tol,
+            method,
             vec,
             stage,
             fc,
@@ -1049,6 +1194,7 @@ def _radau_core(
             flags,
             params,
             atol,
+            method,
             vec,
             stage,
             q,
@@ -1158,6 +1304,7 @@ def solve_radau(
     fd_scale: float | np.ndarray | None = None,
     min_jac_age: int = 0,
     second_order: int = 0,
+    stages: int = 3,
 ) -> RadauResult:
     """Integrate ``y' = fun(t, y)`` over ``t_span`` with the Radau IIA method; sample at ``t_eval``.
 
@@ -1174,7 +1321,8 @@ def solve_radau(
       many accepted steps old (a Newton failure still re-evaluates it at once);
     * ``second_order = m``: the first ``m`` equations are ``y[:m]' = y[m:2m]`` exactly (a second-order
       system in first-order form); the Newton systems are then reduced from n to n - m unknowns.
-      Checked at ``t0``.
+      Checked at ``t0``;
+    * ``stages``: 3 (order 5, scipy's method) or 5 (order 9, stage order 5; RADAU's ``NS = 5``).
     """
     _check_callback(fun, "fun")
     if jac is not None:
@@ -1195,6 +1343,8 @@ def solve_radau(
     if not (isinstance(min_jac_age, int | np.integer) and min_jac_age >= 0):
         raise ValueError("`min_jac_age` must be a non-negative integer.")
     _check_second_order(fun, t0, y0_arr, par, second_order)
+    if isinstance(stages, bool) or not isinstance(stages, int | np.integer) or stages not in _METHODS:
+        raise ValueError(f"`stages` = {stages!r}: expected 3 or 5.")
     if t0 == t_bound:  # nothing to integrate: every t_eval point equals t0
         return RadauResult(
             t=t_ev.copy(),
@@ -1230,6 +1380,7 @@ def solve_radau(
         fd_arr,
         int(min_jac_age),
         int(second_order),
+        _METHODS[int(stages)],
         y_out,
         counters,
     )

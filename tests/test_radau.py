@@ -13,7 +13,9 @@ from numba import njit
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
+from hybridlab.analysis import radau
 from hybridlab.analysis.radau import RadauResult, solve_radau
+from hybridlab.analysis.radau_tableau import radau_iia
 
 
 def rel_err(y: np.ndarray, y_ref: np.ndarray) -> float:
@@ -160,8 +162,9 @@ def nonlinear_exact(t: np.ndarray) -> np.ndarray:
     return np.column_stack([logistic, riccati, inverse])
 
 
-def solve_nonlinear(rtol: float, jac=None) -> RadauResult:
-    t_eval = np.concatenate([np.linspace(0.0, 5e-3, 51), np.linspace(0.01, 10.0, 200)])
+def solve_nonlinear(rtol: float, jac=None, stages: int = 3, t_eval: np.ndarray | None = None) -> RadauResult:
+    if t_eval is None:
+        t_eval = np.concatenate([np.linspace(0.0, 5e-3, 51), np.linspace(0.01, 10.0, 200)])
     return solve_radau(
         nonlinear_fun,
         (0.0, 10.0),
@@ -171,6 +174,7 @@ def solve_nonlinear(rtol: float, jac=None) -> RadauResult:
         atol=1e-12,
         params=np.array([LAMBDA]),
         jac=jac,
+        stages=stages,
     )
 
 
@@ -349,3 +353,198 @@ def test_scaled_increments_and_second_order_keep_the_answer_and_cut_the_cost() -
     assert rel_err(tuned.y, y_exact) < 1e-7
     assert tuned.njev * 10 < plain.njev
     assert tuned.nlu * 3 < plain.nlu
+
+
+# ---------------------------------------------------------------------------------------------------
+# the 5-stage method (order 9): constants, exact solutions, order, dense output, argument check
+# ---------------------------------------------------------------------------------------------------
+# radau.f (E. Hairer), subroutines COERCV and COERTV for NS = 5: nodes, error weights DD1..DD5, the real
+# eigenvalue U1 and the pairs ALPH + i BETA of A^-1, and the transformation T5
+HAIRER_C5 = [
+    0.05710419611451768219312,
+    0.27684301363812382768,
+    0.5835904323689168200567,
+    0.8602401356562194478479,
+]
+HAIRER_DD5 = [
+    -27.78093394406463730479,
+    3.641478498049213152712,
+    -1.252547721169118720491,
+    0.5920031671845428725662,
+]
+HAIRER_U1 = 6.286704751729276645173
+HAIRER_PAIRS5 = [
+    3.655694325463572258243 + 6.543736899360077294021j,
+    5.70095329867178941917 + 3.210265600308549888425j,
+]
+HAIRER_T5 = [
+    [
+        -0.01251758622050104589,
+        -0.01024204781790882707,
+        0.04767387729029572386,
+        -0.01147851525522951471,
+        -0.01401985889287541028,
+    ],
+    [
+        -0.00149167015189538243,
+        0.05017286451737105816,
+        -0.09433181918161143698,
+        -0.00766883074918016289,
+        0.02470857842651852681,
+    ],
+    [
+        -0.07298187638808714862,
+        -0.23053953404341794672,
+        0.10270304538012589979,
+        0.01939846399882895091,
+        0.08180035370375117084,
+    ],
+    [
+        -0.38009144000356810413,
+        0.37789390224886124954,
+        0.46674413033249435929,
+        0.40760117128019906662,
+        0.19968242788680252594,
+    ],
+    [-0.92197897368121048849, 1.0, 0.0, 1.0, 0.0],
+]
+
+
+def test_tableau_construction_reproduces_the_three_stage_constants() -> None:
+    """radau_iia(3) (nodes, collocation, eigen-decomposition, embedded estimate, dense output, all in
+    numpy) against scipy's closed-form constants used by the 3-stage method: same conventions, 1e-12."""
+    tab = radau_iia(3)
+    for name, got, want in [
+        ("C", tab.c, radau.C),
+        ("T", tab.t, radau.T),
+        ("TI", tab.ti, radau.TI),
+        ("MU_REAL", tab.mu_real, radau.MU_REAL),
+        ("MU_COMPLEX", tab.mu_complex[0], radau.MU_COMPLEX),
+        ("E", tab.e, radau.E),
+        ("P", tab.p, radau.P),
+    ]:
+        scale = np.max(np.abs(want))
+        assert np.max(np.abs(np.asarray(got) - np.asarray(want))) < 1e-12 * scale, name
+
+
+def test_five_stage_tableau_matches_hairers_radau() -> None:
+    tab = radau_iia(5)
+    rel = 1e-12
+    np.testing.assert_allclose(tab.c, [*HAIRER_C5, 1.0], rtol=rel)
+    np.testing.assert_allclose(tab.e, [*HAIRER_DD5, -0.2], rtol=rel)
+    assert abs(tab.mu_real - HAIRER_U1) < rel * HAIRER_U1
+    np.testing.assert_allclose(tab.mu_complex, np.conj(HAIRER_PAIRS5), rtol=rel)
+    # Hairer scales the real eigenvector to unit length and negates the imaginary parts
+    t_hairer = tab.t * np.array([-1.0 / np.linalg.norm(tab.t[:, 0]), 1.0, -1.0, 1.0, -1.0])
+    np.testing.assert_allclose(t_hairer, HAIRER_T5, rtol=0, atol=rel)
+    # order conditions: stage order 5 (C(5)), quadrature order 9 (B(9)) with b = the last row of A
+    for k in range(1, 6):
+        np.testing.assert_allclose(tab.a @ tab.c ** (k - 1), tab.c**k / k, rtol=0, atol=1e-14)
+    for k in range(1, 10):
+        assert abs(tab.a[-1] @ tab.c ** (k - 1) - 1 / k) < 1e-14
+    # T block-diagonalises A^-1: mu_real, then [[alpha, beta], [-beta, alpha]] per pair
+    blocks = tab.ti @ np.linalg.inv(tab.a) @ tab.t
+    expected = np.zeros((5, 5))
+    expected[0, 0] = tab.mu_real
+    for k, mu in enumerate(tab.mu_complex):
+        i = 2 * k + 1
+        expected[i : i + 2, i : i + 2] = [[mu.real, -mu.imag], [mu.imag, mu.real]]
+    np.testing.assert_allclose(blocks, expected, rtol=0, atol=1e-11)
+    # dense output: Q = Z^T P interpolates the stage values at the nodes
+    z = np.arange(1.0, 6.0)
+    q = z @ tab.p
+    np.testing.assert_allclose([q @ tab.c[i] ** np.arange(1, 6) for i in range(5)], z, rtol=1e-13)
+
+
+def test_five_stage_stiff_oscillator_pair_matches_matrix_exponential() -> None:
+    a = pair_matrix()
+    y0 = np.array([1e-3, 1.0, 0.0, 0.0])
+    t_eval = np.concatenate([1e-4 * np.arange(500), 0.05 + 0.1 * np.arange(500)])
+    y_exact = pair_exact(y0, 1e-4, 500, 0.1, 500)
+    kw = {"rtol": 1e-6, "atol": 1e-8, "params": a.ravel(), "stages": 5}
+    res = solve_radau(linear_fun, (0.0, 50.0), y0, t_eval, **kw)
+    assert res.status == 0, res.message
+    assert rel_err(res.y, y_exact) < 1e-6  # observed 1.0e-7
+    assert res.nsteps < 2_000  # observed 1,059 (3 stages at these tolerances: 5,486)
+    # the options the crane uses: second_order reduces the real and both complex systems
+    tuned = solve_radau(
+        linear_fun, (0.0, 50.0), y0, t_eval, fd_scale=1e-2, min_jac_age=10, second_order=2, **kw
+    )
+    assert tuned.status == 0, tuned.message
+    assert rel_err(tuned.y, y_exact) < 1e-6
+    assert tuned.njev < 50 and tuned.nlu < 3 * tuned.nsteps  # 3 factorisations (1 real, 2 complex) a solve
+
+
+def test_five_stage_nonlinear_exact_solution_and_van_der_pol() -> None:
+    for jac in (None, nonlinear_jac):
+        res = solve_nonlinear(1e-8, jac, stages=5)
+        assert res.status == 0, res.message
+        assert rel_err(res.y, nonlinear_exact(res.t)) < 1e-8  # observed 9.6e-10
+        assert res.nsteps < 150  # observed 74 (3 stages: 376)
+    vdp = {
+        stages: solve_radau(
+            vdp_fun,
+            (0.0, VDP_T),
+            np.array([2.0, 0.0]),
+            np.linspace(0.0, VDP_T, 301),
+            rtol=1e-8,
+            atol=1e-8,
+            params=np.array([MU]),
+            stages=stages,
+        )
+        for stages in (3, 5)
+    }
+    assert vdp[5].status == 0, vdp[5].message
+    assert rel_err(vdp[5].y, vdp[3].y) < 1e-5  # against the 3-stage (which is checked against scipy above)
+    assert vdp[5].nsteps * 2 < vdp[3].nsteps  # observed 561 against 2,769
+
+
+def _nonstiff_errors(stages: int, rtols: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Errors and step counts on the nonlinear problem with lambda = 1 (not stiff), atol negligible."""
+    t_eval = np.linspace(0.0, 10.0, 201)
+    errors, steps = [], []
+    for rtol in rtols:
+        res = solve_radau(
+            nonlinear_fun,
+            (0.0, 10.0),
+            Y0_NONLINEAR,
+            t_eval,
+            rtol=rtol,
+            atol=1e-14,
+            params=np.array([1.0]),
+            stages=stages,
+        )
+        assert res.status == 0, res.message
+        k = (Y0_NONLINEAR[1] - 1.0) / (Y0_NONLINEAR[1] + 1.0) * np.exp(-2.0 * t_eval)
+        exact = nonlinear_exact(t_eval)
+        exact[:, 1] = (1.0 + k) / (1.0 - k)  # the Riccati component with lambda = 1
+        errors.append(rel_err(res.y, exact))
+        steps.append(res.nsteps)
+    return np.array(errors), np.array(steps)
+
+
+def test_five_stage_has_higher_observed_order_than_three_stage() -> None:
+    rtols = (1e-5, 1e-7, 1e-9, 1e-11)
+    err3, steps3 = _nonstiff_errors(3, rtols)
+    err5, steps5 = _nonstiff_errors(5, rtols)
+    slope3 = np.polyfit(np.log(steps3), np.log(err3), 1)[0]  # observed -4.0
+    slope5 = np.polyfit(np.log(steps5), np.log(err5), 1)[0]  # observed -6.0
+    assert slope5 < slope3 - 1.0, (slope3, slope5)
+    assert np.all(err5 <= 1.5 * err3)  # as accurate at each tolerance ...
+    assert np.all(steps5 * 2 < steps3)  # ... with far fewer steps (observed 15..124 against 43..1,282)
+    assert steps5[-1] * 5 < steps3[-1]
+
+
+def test_five_stage_dense_output_between_steps() -> None:
+    """~270 output points a step: the degree-5 collocation polynomial is as accurate between the steps
+    as the solution at them (a discontinuity or a wrong dense-output matrix would show here)."""
+    res = solve_nonlinear(1e-8, stages=5, t_eval=np.linspace(0.0, 10.0, 20_001))
+    assert res.status == 0, res.message
+    assert res.nsteps < 150  # observed 73
+    assert rel_err(res.y, nonlinear_exact(res.t)) < 1e-8  # observed 1.1e-9
+
+
+@pytest.mark.parametrize("stages", [1, 4, 7, 5.0, True, "5"])
+def test_stages_must_be_three_or_five(stages) -> None:
+    with pytest.raises(ValueError, match=r"`stages` = .*: expected 3 or 5\.$"):
+        solve_radau(square_fun, (0.0, 1.0), np.array([1.0]), np.array([1.0]), stages=stages)
