@@ -250,6 +250,8 @@ _CORE_SIGNATURE = types.float64(
 
 # numpy error model: x / 0 gives inf/nan (as in scipy) instead of raising ZeroDivisionError
 _jit = njit(cache=True, error_model="numpy")
+# small helpers of the step's inner loops, inlined by numba into their callers
+_jit_inline = njit(cache=True, error_model="numpy", inline="always")
 
 
 @dataclass(frozen=True)
@@ -356,7 +358,7 @@ def _factorize_one(jac_mat, m_over_h, lu, piv, coupling, scale):
     _lu_factor(lu, piv)
 
 
-@_jit
+@_jit_inline
 def _pair(it_c, k):
     """The factors ``(lu, piv, coupling, scale)`` of complex pair ``k`` from the stacked arrays ``it_c``."""
     return it_c[0][k], it_c[1][k], it_c[2][k], it_c[3][k]
@@ -563,15 +565,21 @@ def _eval_jac(fun, jac, use_jac, t, y, f, params, atol, flags, vec, jac_mat, cou
 # =====================================================================================================
 # one step
 # =====================================================================================================
-@_jit
-def _collocation_polynomial(x, sol_y_old, q, j):
-    """Component ``j`` of the collocation polynomial ``y_old + sum_k Q[j, k] x^(k+1)`` of the last step."""
-    v = sol_y_old[j]
+@_jit_inline
+def _collocation_polynomial(x, sol_y_old, q, out):
+    """``out = y_old + sum_k Q[:, k] x^(k+1)``, the collocation polynomial of the last step at ``x``.
+
+    Powers outside, components inside: the inner loops are vectorised (a loop over the powers per
+    component is a serial chain of multiplications, and made the 3-stage steps ~6% slower).
+    """
+    n = sol_y_old.shape[0]
+    for j in range(n):
+        out[j] = sol_y_old[j]
     xp = x
     for k in range(q.shape[1]):
-        v += q[j, k] * xp
+        for j in range(n):
+            out[j] += q[j, k] * xp
         xp *= x
-    return v
 
 
 @_jit
@@ -586,52 +594,58 @@ def _starting_guess(z0, t, h, y, sol_t_old, sol_h, sol_y_old, q, has_sol, c):
         return
     for i in range(s):
         x = (t + h * c[i] - sol_t_old) / sol_h
+        _collocation_polynomial(x, sol_y_old, q, z0[i])
         for j in range(n):
-            z0[i, j] = _collocation_polynomial(x, sol_y_old, q, j) - y[j]
+            z0[i, j] -= y[j]
 
 
 @_jit
-def _newton_increment(f_st, w, h, method, it_r, it_c, dw, f_real, f_complex):
+def _newton_increment(f_st, w, h, ti, ti_complex, mu_real, mu_complex, it_r, it_c, dw, f_real, f_complex):
     """Solve the transformed linear systems for the Newton increment ``dW`` (s, n).
 
     Row 0 of ``W`` goes with the real eigenvalue, rows ``2k+1`` and ``2k+2`` are the real and imaginary
     parts of the unknown of complex pair ``k``.
     """
-    _, _, ti, ti_complex, _, _, mu_real, mu_complex, _, _ = method
     n = w.shape[1]
     s = w.shape[0]
     m_real = mu_real / h
+    # sums over the stages in the outer loop: contiguous (vectorised) inner loops over the n components
     for j in range(n):
-        v = 0.0
-        for i in range(s):
-            v += ti[0, i] * f_st[i, j]
-        f_real[j] = v - m_real * w[0, j]
+        f_real[j] = 0.0
+    for i in range(s):
+        for j in range(n):
+            f_real[j] += ti[0, i] * f_st[i, j]
+    for j in range(n):
+        f_real[j] -= m_real * w[0, j]
     _solve_iteration(it_r, f_real)
     for j in range(n):
         dw[0, j] = f_real[j]
     for k in range(mu_complex.shape[0]):
         m_complex = mu_complex[k] / h
         for j in range(n):
-            v = 0j
-            for i in range(s):
-                v += ti_complex[k, i] * f_st[i, j]
-            f_complex[j] = v - m_complex * (w[2 * k + 1, j] + 1j * w[2 * k + 2, j])
+            f_complex[j] = 0j
+        for i in range(s):
+            for j in range(n):
+                f_complex[j] += ti_complex[k, i] * f_st[i, j]
+        for j in range(n):
+            f_complex[j] -= m_complex * (w[2 * k + 1, j] + 1j * w[2 * k + 2, j])
         _solve_iteration(_pair(it_c, k), f_complex)
         for j in range(n):
             dw[2 * k + 1, j] = f_complex[j].real
             dw[2 * k + 2, j] = f_complex[j].imag
 
 
-@_jit
+@_jit_inline
 def _transform(mat, x, out):
     """``out = mat @ x`` for ``mat`` (s, s) and ``x``, ``out`` (s, n)."""
     s = x.shape[0]
+    n = x.shape[1]
     for i in range(s):
-        for j in range(x.shape[1]):
-            v = 0.0
-            for k in range(s):
-                v += mat[i, k] * x[k, j]
-            out[i, j] = v
+        for j in range(n):
+            out[i, j] = 0.0
+        for k in range(s):
+            for j in range(n):
+                out[i, j] += mat[i, k] * x[k, j]
 
 
 @_jit
@@ -663,7 +677,7 @@ def _solve_collocation(
     ``z`` (s, n) holds the stage increments ``Y_i - y``.  Returns (converged, n_iter, rate); ``rate`` is
     nan when fewer than two iterations were made.
     """
-    c, t_mat, ti, _, _, _, _, _, maxiter, mean_rate = method
+    c, t_mat, ti, ti_complex, _, _, mu_real, mu_complex, maxiter, mean_rate = method
     n = y.shape[0]
     s = c.shape[0]
     _transform(ti, z0, w)
@@ -684,7 +698,7 @@ def _solve_collocation(
         counters[K_NFEV] += s
         if not _all_finite(f_st):
             break
-        _newton_increment(f_st, w, h, method, it_r, it_c, dw, f_real, f_complex)
+        _newton_increment(f_st, w, h, ti, ti_complex, mu_real, mu_complex, it_r, it_c, dw, f_real, f_complex)
         dw_norm = 0.0
         for i in range(s):
             for j in range(n):
@@ -711,11 +725,14 @@ def _solve_collocation(
 @_jit
 def _error_weights(z, h, e, ze):
     """``ZE = Z^T e / h``, the combination of stage increments in the embedded error estimate."""
-    for j in range(z.shape[1]):
-        v = 0.0
-        for i in range(z.shape[0]):
-            v += z[i, j] * e[i]
-        ze[j] = v / h
+    n = z.shape[1]
+    for j in range(n):
+        ze[j] = 0.0
+    for i in range(z.shape[0]):
+        for j in range(n):
+            ze[j] += z[i, j] * e[i]
+    for j in range(n):
+        ze[j] /= h
 
 
 @_jit
@@ -746,11 +763,9 @@ def _write_dense(t_eval, direction, t_new, sol_t_old, sol_h, sol_y_old, q, y_out
     """Evaluate the collocation polynomial at the ``t_eval`` points up to ``t_new`` (index in counters)."""
     i_eval = counters[K_NOUT]
     m = t_eval.shape[0]
-    n = sol_y_old.shape[0]
     while i_eval < m and direction * (t_eval[i_eval] - t_new) <= 0:
         x = (t_eval[i_eval] - sol_t_old) / sol_h
-        for j in range(n):
-            y_out[i_eval, j] = _collocation_polynomial(x, sol_y_old, q, j)
+        _collocation_polynomial(x, sol_y_old, q, y_out[i_eval])
         i_eval += 1
     counters[K_NOUT] = i_eval
 
@@ -759,12 +774,13 @@ def _write_dense(t_eval, direction, t_new, sol_t_old, sol_h, sol_y_old, q, y_out
 def _dense_coefficients(z, p, q):
     """``Q = Z^T P`` (n, s): the collocation polynomial ``y_old + Q [x, x^2, .., x^s]``."""
     s = z.shape[0]
-    for j in range(z.shape[1]):
-        for k in range(s):
-            v = 0.0
-            for i in range(s):
-                v += z[i, j] * p[i, k]
-            q[j, k] = v
+    n = z.shape[1]
+    for k in range(s):
+        for j in range(n):
+            q[j, k] = 0.0
+        for i in range(s):
+            for j in range(n):
+                q[j, k] += z[i, j] * p[i, k]
 
 
 # =====================================================================================================
