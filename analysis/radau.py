@@ -151,12 +151,12 @@ def _method(
 ) -> tuple:
     """The constants of an s-stage method as the core takes them (``_METHOD_TYPE``).
 
-    ``(c, T, TI, TI_complex, E, P, mu_real, mu_complex, newton_maxiter, mean_rate)`` with ``TI_complex[k] =
-    TI[2k+1] + i TI[2k+2]``, the rows of ``TI`` that give the unknown of complex pair ``k``, and
+    ``(c, T, TI, TI_complex, E, P^T, mu_real, mu_complex, newton_maxiter, mean_rate)`` with ``TI_complex[k]
+    = TI[2k+1] + i TI[2k+2]``, the rows of ``TI`` that give the unknown of complex pair ``k``, and
     ``mean_rate`` the choice of Newton contraction estimate (:func:`_solve_collocation`).
     """
     ti_complex = ti[1::2] + 1j * ti[2::2]
-    arrays = (c, t, ti, ti_complex, e, p)
+    arrays = (c, t, ti, ti_complex, e, p.T)
     c_, t_, ti_, tic_, e_, p_ = (np.ascontiguousarray(a) for a in arrays)
     mu_c = np.ascontiguousarray(mu_complex, dtype=np.complex128)
     return (c_, t_, ti_, tic_, e_, p_, float(mu_real), mu_c, int(newton_maxiter), bool(mean_rate))
@@ -567,7 +567,7 @@ def _eval_jac(fun, jac, use_jac, t, y, f, params, atol, flags, vec, jac_mat, cou
 # =====================================================================================================
 @_jit_inline
 def _collocation_polynomial(x, sol_y_old, q, out):
-    """``out = y_old + sum_k Q[:, k] x^(k+1)``, the collocation polynomial of the last step at ``x``.
+    """``out = y_old + sum_k Q[k] x^(k+1)``, the collocation polynomial of the last step at ``x``.
 
     Powers outside, components inside: the inner loops are vectorised (a loop over the powers per
     component is a serial chain of multiplications, and made the 3-stage steps ~6% slower).
@@ -576,9 +576,9 @@ def _collocation_polynomial(x, sol_y_old, q, out):
     for j in range(n):
         out[j] = sol_y_old[j]
     xp = x
-    for k in range(q.shape[1]):
+    for k in range(q.shape[0]):
         for j in range(n):
-            out[j] += q[j, k] * xp
+            out[j] += q[k, j] * xp
         xp *= x
 
 
@@ -768,19 +768,6 @@ def _write_dense(t_eval, direction, t_new, sol_t_old, sol_h, sol_y_old, q, y_out
         _collocation_polynomial(x, sol_y_old, q, y_out[i_eval])
         i_eval += 1
     counters[K_NOUT] = i_eval
-
-
-@_jit
-def _dense_coefficients(z, p, q):
-    """``Q = Z^T P`` (n, s): the collocation polynomial ``y_old + Q [x, x^2, .., x^s]``."""
-    s = z.shape[0]
-    n = z.shape[1]
-    for k in range(s):
-        for j in range(n):
-            q[j, k] = 0.0
-        for i in range(s):
-            for j in range(n):
-                q[j, k] += z[i, j] * p[i, k]
 
 
 # =====================================================================================================
@@ -1030,8 +1017,8 @@ def _finish_step(
     """
     counters[K_JAC_AGE] += 1
     recompute_jac = n_iter > 2 and rate > 1e-3 and counters[K_JAC_AGE] > min_jac_age
-    p = method[5]
-    factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old, 1.0 / (p.shape[0] + 1))
+    pt = method[5]
+    factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old, 1.0 / (pt.shape[0] + 1))
     factor = min(MAX_FACTOR, safety * factor)
     if not recompute_jac and factor < 1.2:
         factor = 1.0
@@ -1059,7 +1046,7 @@ def _finish_step(
             jac_mat,
             counters,
         )
-    _dense_coefficients(stage[S_Z], p, q)
+    _transform(pt, stage[S_Z], q)  # Q = P^T Z (s, n): the collocation polynomial y_old + sum_k Q[k] x^(k+1)
     _copy(vec[V_Y], vec[V_SOLY])
     _copy(y_new, vec[V_Y])
     _copy(f_new, vec[V_F])
@@ -1112,7 +1099,7 @@ def _radau_core(
         np.empty((n_pairs, nr, m1), dtype=np.complex128),
         np.empty((n_pairs, 1), dtype=np.complex128),
     )
-    q = np.zeros((n, s))
+    q = np.zeros((s, n))
     y = vec[V_Y]
     f = vec[V_F]
     _copy(y0, y)
