@@ -27,7 +27,7 @@ G of a few to ~10 (solver noise that does not grow); the thresholds sit two and 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -110,7 +110,7 @@ def sensitivity(
     y0 = reference.y[0].copy()
     y0[sys_.coordinates.index(PERTURBED_COORDINATE)] += perturbation
     options = options or SolverOptions()
-    opts = SolverOptions(rtol=options.rtol, atol=options.atol, dt_out=dt_ref * every, method=options.method)
+    opts = replace(options, dt_out=dt_ref * every)
     perturbed = simulate("RS", reference.params, duration=duration, options=opts, y0=y0)
     a, b = reference.state_vector()[::every], perturbed.state_vector()
     n = min(a.shape[0], b.shape[0], t_ref.size)

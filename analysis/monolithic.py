@@ -22,12 +22,18 @@ Method = Literal["radau", "scipy-radau"]
 
 @dataclass(frozen=True)
 class SolverOptions:
-    """Accuracy and output of a monolithic solve. rtol/atol as in scipy.integrate.solve_ivp."""
+    """Accuracy and output of a monolithic solve. rtol/atol as in scipy.integrate.solve_ivp.
+
+    stages: of our Radau IIA (method "radau"): 5 (order 9, stage order 5; the default: on the crane
+    it reaches a given accuracy with 5-10x fewer steps than 3) or 3 (order 5, scipy's method). scipy's
+    Radau (method "scipy-radau", the benchmark's baseline) is always the 3-stage method.
+    """
 
     rtol: float = 1e-8
     atol: float = 1e-10
     dt_out: float = 0.01  # output (and error-norm quadrature) step
     method: Method = "radau"
+    stages: int = 5
 
     def __post_init__(self) -> None:
         problems = []
@@ -37,6 +43,8 @@ class SolverOptions:
                 problems.append(f"{name} = {v!r} must be a positive finite number")
         if self.method not in ("radau", "scipy-radau"):
             problems.append(f"method = {self.method!r} (expected 'radau' or 'scipy-radau')")
+        if isinstance(self.stages, bool) or self.stages not in (3, 5):
+            problems.append(f"stages = {self.stages!r} (expected 3 or 5)")
         if problems:
             raise ConfigError(problems)
 
@@ -133,11 +141,18 @@ def simulate(
             fd_scale=options.atol / options.rtol,
             min_jac_age=10,
             second_order=sys_.nq,
+            stages=options.stages,
         )
         if res.status != 0:
             raise RunError(f"{system} solver stopped at t <= {duration}: {res.message}")
         y = res.y
-        stats = {"nsteps": res.nsteps, "nfev": res.nfev, "njev": res.njev, "nlu": res.nlu}
+        stats = {
+            "nsteps": res.nsteps,
+            "nfev": res.nfev,
+            "njev": res.njev,
+            "nlu": res.nlu,
+            "stages": options.stages,
+        }
     else:
         from scipy.integrate import Radau, solve_ivp
 
@@ -169,7 +184,7 @@ def simulate(
         if sol.status != 0:
             raise RunError(f"{system} solver failed: {sol.message}")
         y = sol.y.T
-        stats = {**counts, "njev": int(sol.njev), "nlu": int(sol.nlu)}
+        stats = {**counts, "njev": int(sol.njev), "nlu": int(sol.nlu), "stages": 3}
     wall = time.perf_counter() - start
     if not np.all(np.isfinite(y)):
         raise RunError(f"{system}: the state became non-finite")

@@ -24,7 +24,7 @@ import time
 import uuid
 from collections import deque
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -124,13 +124,16 @@ class RunSettings:
     dt_out: float = 0.01
     perturbation: float = 1e-9
     spectrum_duration: float = 1000.0
+    stages: int = 5  # of the Radau IIA method (monolithic.SolverOptions)
 
     def __post_init__(self) -> None:
         problems = [
             f"{k} = {v!r} must be a positive finite number"
             for k, v in asdict(self).items()
-            if not (math.isfinite(v) and (v > 0 or (k == "amplitude" and v == 0)))
+            if k != "stages" and not (math.isfinite(v) and (v > 0 or (k == "amplitude" and v == 0)))
         ]
+        if isinstance(self.stages, bool) or self.stages not in (3, 5):
+            problems.append(f"stages = {self.stages!r} (expected 3 or 5)")
         if problems:
             raise ConfigError(problems)
 
@@ -248,7 +251,9 @@ def _params(settings: RunSettings, omega: float) -> Any:
 def _options(settings: RunSettings) -> Any:
     from hybridlab.analysis.monolithic import SolverOptions
 
-    return SolverOptions(rtol=settings.rtol, atol=settings.atol, dt_out=settings.dt_out)
+    return SolverOptions(
+        rtol=settings.rtol, atol=settings.atol, dt_out=settings.dt_out, stages=settings.stages
+    )
 
 
 def _record(system: str, omega: float, settings: RunSettings) -> dict[str, Any]:
@@ -306,10 +311,9 @@ def hybrid_task(settings: RunSettings, system: str, omega: float, ref: Reference
 def spectrum_task(settings: RunSettings, system: str) -> dict[str, Any]:
     """The unforced free-vibration spectrum of `system` (Sec. 4.3, Fig. 16; modes.free_vibration_spectrum)."""
     from hybridlab.analysis.modes import free_vibration_spectrum
-    from hybridlab.analysis.monolithic import SolverOptions
 
     start = time.perf_counter()
-    opts = SolverOptions(rtol=settings.rtol, atol=settings.atol, dt_out=0.05)
+    opts = replace(_options(settings), dt_out=0.05)
     omega, S = free_vibration_spectrum(system, duration=settings.spectrum_duration, options=opts)
     keep = omega <= 12.0
     return {

@@ -62,6 +62,13 @@ def _solver_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rtol", type=_positive("--rtol"), default=1e-8, help="relative tolerance (1e-8)")
     p.add_argument("--atol", type=_positive("--atol"), default=1e-10, help="absolute tolerance (1e-10)")
     p.add_argument("--dt-out", type=_positive("--dt-out"), default=0.01, help="output step (0.01)")
+    p.add_argument(
+        "--stages",
+        type=int,
+        choices=(3, 5),
+        default=5,
+        help="Radau IIA stages: 5 (order 9, default) or 3 (order 5, scipy's method)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

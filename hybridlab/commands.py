@@ -19,7 +19,7 @@ POLE_WARNING = 0.1
 
 
 def _options(args: argparse.Namespace) -> SolverOptions:
-    return SolverOptions(rtol=args.rtol, atol=args.atol, dt_out=args.dt_out)
+    return SolverOptions(rtol=args.rtol, atol=args.atol, dt_out=args.dt_out, stages=args.stages)
 
 
 def save_time_series(path: Path, sol: Solution) -> None:
@@ -54,6 +54,7 @@ def simulate_command(args: argparse.Namespace) -> int:
         "duration": args.duration,
         "rtol": args.rtol,
         "atol": args.atol,
+        "stages": args.stages,
         "norms": norms,
         "wall_time_s": {"hybrid": hyb.wall_time, "reference": ref.wall_time},
         "solver": hyb.stats,
@@ -63,7 +64,7 @@ def simulate_command(args: argparse.Namespace) -> int:
         return 0
     print(
         f"{args.system} against RS, Omega = {args.omega:g}, A = {args.amplitude:g}, t = 0..{args.duration:g}"
-        f"  (rtol {args.rtol:g}, atol {args.atol:g})"
+        f"  (rtol {args.rtol:g}, atol {args.atol:g}, {args.stages}-stage Radau IIA)"
     )
     if norms:
         print(f"  {'norm':<22}{'value':>12}")

@@ -66,6 +66,7 @@ def config_from_args(args: argparse.Namespace) -> SweepConfig:
             dt_out=args.dt_out,
             perturbation=args.perturbation,
             spectrum_duration=duration,
+            stages=args.stages,
         )
     except ConfigError as e:
         problems += e.problems
