@@ -457,8 +457,9 @@ def render(
         "",
         f"Systems {', '.join(config.systems)}; {len(omegas)} values of Omega from {omegas[0]:g} to"
         f" {omegas[-1]:g} (step {_grid_step(rows):g}); u_g2 = A cos(Omega t), A = {s.amplitude:g} (Eq. 162);"
-        f" norms at t = {s.duration:g} (Eqs. 163-165); monolithic Radau, rtol {s.rtol:g}, atol {s.atol:g},"
-        f" output and quadrature step {s.dt_out:g}. The table is `norms.csv`.",
+        f" norms at t = {s.duration:g} (Eqs. 163-165); monolithic {s.stages}-stage Radau IIA,"
+        f" rtol {s.rtol:g}, atol {s.atol:g}, output and quadrature step {s.dt_out:g}."
+        " The table is `norms.csv`.",
         "",
     ]
     if outcome is not None:

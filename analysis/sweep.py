@@ -198,6 +198,7 @@ class RunStore:
         mine = asdict(settings)
         old = _read_json(path)
         if old is not None:
+            old.setdefault("stages", 3)  # a sweep from before the 5-stage method was solved with 3
             differ = [
                 f"{k} = {old.get(k)!r} there, {v!r} asked"
                 for k, v in mine.items()

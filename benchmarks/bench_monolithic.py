@@ -1,14 +1,19 @@
 """Monolithic solve of one system: scipy's Radau (the baseline) against ours, both checked against a tight
 reference solve.
 
-    python benchmarks/bench_monolithic.py [--duration 1000] [--omega 1.75] [--system HS1] [--skip-baseline]
+    python benchmarks/bench_monolithic.py [--duration 1000] [--omega 1.75] [--system HS1] [--rtol 1e-7]
+                                          [--skip-baseline]
 
-Rows: the baseline ``solve_ivp(method="Radau")`` on the numba right-hand side (rtol 1e-8, atol 1e-10),
-ours (``hybridlab.analysis.radau``, same tolerances), the reference (ours at rtol 1e-10, atol 1e-12) and
-ours at rtol 1e-11, atol 1e-13 to show that the reference has converged.  Accuracy is the relative L2
-difference, over the whole run, of the state vector a_s of Eq. (B.2) from the reference's; the error norms
-of Eqs. (163)-(165) of each hybrid run are taken against one tight RS run.  Wall times exclude numba
-compilation (every solver is warmed up by a short run first).
+Rows: the baseline ``solve_ivp(method="Radau")`` on the numba right-hand side (rtol 1e-8, atol 1e-10);
+"ours", the default solver (``hybridlab.analysis.radau``, 5-stage Radau IIA) at ``--rtol`` (1e-7,
+atol = rtol / 100), the tolerance at which it is at least as accurate as the baseline here; "ours-3",
+scipy's 3-stage algorithm in the same numba code at the baseline's tolerances; "ours-1e-8", the default
+solver at the baseline's tolerances; the reference (5 stages, rtol 1e-10, atol 1e-12) and a tighter
+solve (rtol 1e-11, atol 1e-13) to show that the reference has converged.  Accuracy is the relative L2
+difference, over the whole run, of the state vector a_s of Eq. (B.2) from the reference's; the error
+norms of Eqs. (163)-(165) of each hybrid run are taken against one tight RS run.  Wall times exclude
+numba compilation (every solver is warmed up by a short run first).  The last lines compare ours with the
+baseline: the speed-up and whether ours' error is at most the baseline's.
 """
 
 from __future__ import annotations
@@ -24,7 +29,8 @@ from hybridlab.analysis.norms import error_norms
 from hybridlab.mechanics.parameters import CraneParameters
 
 BASELINE = SolverOptions(rtol=1e-8, atol=1e-10, method="scipy-radau")
-OURS = SolverOptions(rtol=1e-8, atol=1e-10, method="radau")
+OURS_3 = SolverOptions(rtol=1e-8, atol=1e-10, method="radau", stages=3)
+OURS_AT_BASELINE_TOL = SolverOptions(rtol=1e-8, atol=1e-10, method="radau")
 REFERENCE = SolverOptions(rtol=1e-10, atol=1e-12, method="radau")
 TIGHTER = SolverOptions(rtol=1e-11, atol=1e-13, method="radau")
 CONVERGED = 1e-4  # the reference counts as converged when the tighter solve agrees to this
@@ -45,6 +51,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--system", default="HS1", help="RS, HS1, HS2 or HS3 (default HS1)")
     ap.add_argument("--omega", type=float, default=1.75, help="ground frequency Omega (1.75)")
     ap.add_argument("--duration", type=float, default=1000.0, help="end time (1000)")
+    ap.add_argument("--rtol", type=float, default=1e-7, help="rtol of ours (1e-7; atol = rtol / 100)")
     ap.add_argument("--skip-baseline", action="store_true", help="do not run scipy's Radau (slow)")
     return ap.parse_args(argv)
 
@@ -53,7 +60,8 @@ def warm_up(system: str, params: CraneParameters, methods: set[Method]) -> None:
     """Compile (or load from numba's cache) everything the timed solves use."""
     for method in sorted(methods):
         for name in {system, "RS"}:
-            simulate(name, params, duration=0.5, options=SolverOptions(method=method))
+            for stages in (3, 5) if method == "radau" else (3,):
+                simulate(name, params, duration=0.5, options=SolverOptions(method=method, stages=stages))
 
 
 def solve(
@@ -64,7 +72,7 @@ def solve(
     options: SolverOptions,
     rs_reference: Solution | None,
 ) -> Run:
-    print(f"  {label} (rtol {options.rtol:g}) ...", file=sys.stderr, flush=True)
+    print(f"  {label} (rtol {options.rtol:g}, {options.stages} stages) ...", file=sys.stderr, flush=True)
     sol = simulate(system, params, duration=duration, options=options)
     norms = {} if rs_reference is None else error_norms(rs_reference, sol).final()
     return Run(label, options, sol, norms)
@@ -84,8 +92,8 @@ def end_rel(a: Solution, b: Solution) -> float:
 
 def solver_table(runs: list[Run], reference: Run, baseline: Run | None, ours: Run) -> list[str]:
     head = (
-        f"{'solve':<10}{'method':<13}{'rtol':>7}{'wall s':>9}{'speed-up':>10}{'steps':>9}{'nfev':>10}"
-        f"{'njev':>8}{'nlu':>8}{'L2 vs ref':>11}{'end vs ref':>12}"
+        f"{'solve':<11}{'method':<13}{'stages':>7}{'rtol':>7}{'wall s':>9}{'speed-up':>10}{'steps':>9}"
+        f"{'nfev':>10}{'njev':>8}{'nlu':>8}{'L2 vs ref':>11}{'end vs ref':>12}"
     )
     lines = [head, "-" * len(head)]
     for r in runs:
@@ -94,12 +102,16 @@ def solver_table(runs: list[Run], reference: Run, baseline: Run | None, ours: Ru
         diff = "-" if r is reference else f"{rel_l2(s, reference.solution):.2e}"
         end = "-" if r is reference else f"{end_rel(s, reference.solution):.2e}"
         lines.append(
-            f"{r.label:<10}{r.options.method:<13}{r.options.rtol:>7.0e}{s.wall_time:>9.2f}{speed:>10}"
-            f"{st['nsteps']:>9}{st['nfev']:>10}{st['njev']:>8}{st['nlu']:>8}{diff:>11}{end:>12}"
+            f"{r.label:<11}{r.options.method:<13}{st['stages']:>7}{r.options.rtol:>7.0e}{s.wall_time:>9.2f}"
+            f"{speed:>10}{st['nsteps']:>9}{st['nfev']:>10}{st['njev']:>8}{st['nlu']:>8}{diff:>11}{end:>12}"
         )
     if baseline is not None:
         speed_up = baseline.solution.wall_time / ours.solution.wall_time
+        e_ours = rel_l2(ours.solution, reference.solution)
+        e_base = rel_l2(baseline.solution, reference.solution)
+        verdict = "at most" if e_ours <= e_base else "LARGER than"
         lines.append(f"speed-up of ours over the baseline: {speed_up:.1f}x")
+        lines.append(f"ours' L2 error {e_ours:.2e} is {verdict} the baseline's {e_base:.2e}")
     return lines
 
 
@@ -134,13 +146,16 @@ def main(argv: list[str] | None = None) -> int:
     if not args.skip_baseline:
         baseline = solve("baseline", args.system, params, args.duration, BASELINE, rs_ref)
         runs.append(baseline)
-    ours = solve("ours", args.system, params, args.duration, OURS, rs_ref)
+    ours_options = SolverOptions(rtol=args.rtol, atol=args.rtol / 100, method="radau")
+    ours = solve("ours", args.system, params, args.duration, ours_options, rs_ref)
+    ours_3 = solve("ours-3", args.system, params, args.duration, OURS_3, rs_ref)
+    ours_tol = solve("ours-1e-8", args.system, params, args.duration, OURS_AT_BASELINE_TOL, rs_ref)
     reference = solve("reference", args.system, params, args.duration, REFERENCE, rs_ref)
     tighter = solve("tighter", args.system, params, args.duration, TIGHTER, rs_ref)
-    runs += [ours, reference, tighter]
+    runs += [ours, ours_3, ours_tol, reference, tighter]
     print(
         f"{args.system}, Omega = {args.omega:g}, A = {params.excitation.A:g}, t = 0..{args.duration:g},"
-        f" output step {OURS.dt_out:g}"
+        f" output step {ours_options.dt_out:g}"
     )
     print("\n".join(solver_table(runs, reference, baseline, ours)))
     converged = rel_l2(tighter.solution, reference.solution)

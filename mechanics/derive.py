@@ -344,7 +344,10 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     # observe
     L.append("@njit(cache=True)\ndef observe(t, y, p, ideal, out):")
     L.append(f'    """Writes out[{len(obs)}] = OBSERVABLES at (t, y)."""')
-    L.append(f"    dy = np.empty({n_y})\n    lam = np.zeros({3 * ni})\n    evaluate(t, y, p, ideal, dy, lam)")
+    if ni:  # the interface forces come from the equations of motion; nothing else needs them
+        L.append(
+            f"    dy = np.empty({n_y})\n    lam = np.zeros({3 * ni})\n    evaluate(t, y, p, ideal, dy, lam)"
+        )
     L.append("    g = np.empty(6)\n    ground(t, p, g)")
     L += [c for c in body_code if "mass" not in c and "forces" not in c]
     L.append("    T = 0.0\n    U = 0.0")

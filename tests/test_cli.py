@@ -52,6 +52,8 @@ def test_modes_lists_modes_and_peaks() -> None:
         (["simulate", "--rtol", "abc"], "--rtol = 'abc' is not a number"),
         (["simulate", "--duration", "1", "--out", "x.txt"], "expected a .npz or .csv file name"),
         (["modes", "--peaks", "0"], "--peaks = 0 must be >= 1"),
+        (["simulate", "--stages", "4"], "argument --stages: invalid choice: 4 (choose from 3, 5)"),
+        (["sweep", "--quick", "--stages", "x"], "argument --stages: invalid int value: 'x'"),
     ],
 )
 def test_bad_input_is_one_line(args: list[str], message: str) -> None:

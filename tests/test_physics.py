@@ -17,6 +17,7 @@ from hybridlab.analysis.modes import (
 )
 from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.systems import load_system
+from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
 
 
@@ -47,6 +48,27 @@ def test_energy_never_increases_with_damping(paper: CraneParameters, tight: Solv
     E = sol.energy()
     assert np.all(np.diff(E) <= 1e-9 * abs(E[0]))
     assert E[-1] < E[0] - 1e-3 * sol.observable("T").max()  # and it does dissipate
+
+
+@pytest.mark.parametrize("system", ["RS", "HS1"])
+def test_three_and_five_stage_radau_agree(system: str, paper: CraneParameters, tight: SolverOptions) -> None:
+    """Two methods of different order (5 and 9) and different step sequences give one solution."""
+    five = simulate(system, paper, duration=10.0, options=tight)
+    three = simulate(system, paper, duration=10.0, options=dataclasses.replace(tight, stages=3))
+    assert five.stats["stages"] == 5 and three.stats["stages"] == 3
+    assert five.stats["nsteps"] < three.stats["nsteps"] / 3  # the point of the higher order
+    a, b = five.state_vector(), three.state_vector()
+    assert np.sqrt(np.sum((a - b) ** 2) / np.sum(a**2)) < 1e-8
+    np.testing.assert_allclose(five.energy(), three.energy(), rtol=1e-9)
+
+
+def test_solver_options_reject_bad_values() -> None:
+    with pytest.raises(ConfigError) as e:
+        SolverOptions(rtol=-1.0, stages=4)
+    assert e.value.problems == [
+        "rtol = -1.0 must be a positive finite number",
+        "stages = 4 (expected 3 or 5)",
+    ]
 
 
 @pytest.mark.parametrize("system", ["HS1", "HS2", "HS3"])

@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -173,6 +174,16 @@ def test_a_resume_with_other_settings_is_refused(tmp_path: Path) -> None:
     RunStore(tmp_path).check_manifest(RunSettings(duration=30.0))
     with pytest.raises(ConfigError, match=r"duration = 30.0 there, 1000.0 asked"):
         RunStore(tmp_path).check_manifest(RunSettings(duration=1000.0))
+
+
+def test_a_sweep_from_the_3_stage_solver_is_not_resumed_with_5(tmp_path: Path) -> None:
+    old = {k: v for k, v in asdict(RunSettings(duration=30.0)).items() if k != "stages"}
+    (tmp_path / "sweep.json").write_text(json.dumps(old))
+    RunStore(tmp_path).check_manifest(RunSettings(duration=30.0, stages=3))
+    with pytest.raises(ConfigError, match=r"stages = 3 there, 5 asked"):
+        RunStore(tmp_path).check_manifest(RunSettings(duration=30.0))
+    with pytest.raises(ConfigError, match=r"stages = 4 \(expected 3 or 5\)"):
+        RunSettings(stages=4)
 
 
 def test_separation_measures_of_an_exponential_growth() -> None:

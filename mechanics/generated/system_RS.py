@@ -79,9 +79,6 @@ def rhs_ideal(t, y, p, out):
 @njit(cache=True)
 def observe(t, y, p, ideal, out):
     """Writes out[32] = OBSERVABLES at (t, y)."""
-    dy = np.empty(24)
-    lam = np.zeros(0)
-    evaluate(t, y, p, ideal, dy, lam)
     g = np.empty(6)
     ground(t, p, g)
     q0 = y[0:12]
