@@ -18,6 +18,10 @@ from hybridlab.mechanics.parameters import CraneParameters
 # The reference system's coordinates in the order of Appendix B, Eq. (B.1).
 STATE_COORDINATES = ("R", "phi", "theta", "gamma", "u1", "u2", "u3", "u4", "u5", "u6", "u7", "u8")
 Method = Literal["radau", "scipy-radau"]
+# Accepted steps without growth after a Newton failure (radau.solve_radau's newton_hold). HS2 with 5
+# stages, Omega = 3.4, rtol 1e-6, t = 300: rejections 1,602 -> 325, LUs 16,866 -> 6,369, 17 % faster;
+# HS1, HS3 and RS have no Newton failures there and are unchanged.
+NEWTON_HOLD = 20
 
 
 @dataclass(frozen=True)
@@ -129,7 +133,8 @@ def simulate(
         # Beyond scipy's algorithm (see hybridlab.analysis.radau): finite-difference increments on the
         # scale of the error test (scipy's adaptive ones collapse on the stiff rows and let the rounding
         # of the O(1) interface offsets swamp the other rows), Jacobians not renewed for a single slow
-        # Newton step right after the last one, and Newton systems reduced by q' = qd.
+        # Newton step right after the last one, Newton systems reduced by q' = qd, and no step growth
+        # for a while after a Newton failure.
         res = solve_radau(
             fun,
             (0.0, float(duration)),
@@ -142,6 +147,7 @@ def simulate(
             min_jac_age=10,
             second_order=sys_.nq,
             stages=options.stages,
+            newton_hold=NEWTON_HOLD,
         )
         if res.status != 0:
             raise RunError(f"{system} solver stopped at t <= {duration}: {res.message}")

@@ -87,8 +87,9 @@ fd_scale_j)``, e.g. ``atol / rtol``): 33 Jacobians and 3,154 LUs for the pair, 3
 at the same accuracy; or pass an analytic ``jac``.  Two further options help mechanical models:
 ``min_jac_age`` (a single slow Newton step right after a Jacobian evaluation is nonlinearity within the
 step, not an outdated Jacobian) and ``second_order`` (Newton systems of n - m unknowns when
-``y[:m]' = y[m:2m]``, Hairer & Wanner's ``M1 = M2`` option).  All three are off by default, which keeps
-the algorithm step for step identical to SciPy's.
+``y[:m]' = y[m:2m]``, Hairer & Wanner's ``M1 = M2`` option); and ``newton_hold`` (no step growth for a
+few steps after a Newton failure).  All of them are off by default, which keeps the algorithm step for
+step identical to SciPy's.
 """
 
 from __future__ import annotations
@@ -203,7 +204,9 @@ _MESSAGES = {
 # indices into the int64 counter array filled by the core
 K_NFEV, K_NJEV, K_NLU, K_NSTEPS, K_NREJ, K_STATUS, K_NOUT = 0, 1, 2, 3, 4, 5, 6
 K_JAC_AGE = 7  # internal: accepted steps since the last Jacobian evaluation
-N_COUNTERS = 8
+K_HOLD = 8  # internal: accepted steps left during which the step may not grow (after a Newton failure)
+K_NEWTON_HOLD = 9  # input: the ``newton_hold`` option, the value K_HOLD takes at a Newton failure
+N_COUNTERS = 10
 
 # --- numba signatures ---------------------------------------------------------------------------------
 _f8 = types.float64
@@ -963,6 +966,7 @@ def _attempt_step(
             h_try *= 0.5
             flags[F_LU_VALID] = False
             counters[K_NREJ] += 1
+            counters[K_HOLD] = counters[K_NEWTON_HOLD]
             continue
         for j in range(y.shape[0]):
             y_new[j] = y[j] + z[s - 1, j]
@@ -1020,6 +1024,9 @@ def _finish_step(
     pt = method[5]
     factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old, 1.0 / (pt.shape[0] + 1))
     factor = min(MAX_FACTOR, safety * factor)
+    if counters[K_HOLD] > 0:  # the step that made Newton fail is not approached again at once
+        factor = min(factor, 1.0)
+        counters[K_HOLD] -= 1
     if not recompute_jac and factor < 1.2:
         factor = 1.0
     else:
@@ -1308,6 +1315,7 @@ def solve_radau(
     min_jac_age: int = 0,
     second_order: int = 0,
     stages: int = 3,
+    newton_hold: int = 0,
 ) -> RadauResult:
     """Integrate ``y' = fun(t, y)`` over ``t_span`` with the Radau IIA method; sample at ``t_eval``.
 
@@ -1325,7 +1333,11 @@ def solve_radau(
     * ``second_order = m``: the first ``m`` equations are ``y[:m]' = y[m:2m]`` exactly (a second-order
       system in first-order form); the Newton systems are then reduced from n to n - m unknowns.
       Checked at ``t0``;
-    * ``stages``: 3 (order 5, scipy's method) or 5 (order 9, stage order 5; RADAU's ``NS = 5``).
+    * ``stages``: 3 (order 5, scipy's method) or 5 (order 9, stage order 5; RADAU's ``NS = 5``);
+    * ``newton_hold``: after a Newton failure (which halves the step), the step may not grow for this
+      many accepted steps (RADAU5 holds it for one step after any rejection).  Without it the controller,
+      which sees only the error estimate, grows the step straight back to where Newton fails: HS2 of
+      the crane with 5 stages failed at one attempt in three.
     """
     _check_callback(fun, "fun")
     if jac is not None:
@@ -1348,6 +1360,8 @@ def solve_radau(
     _check_second_order(fun, t0, y0_arr, par, second_order)
     if isinstance(stages, bool) or not isinstance(stages, int | np.integer) or stages not in _METHODS:
         raise ValueError(f"`stages` = {stages!r}: expected 3 or 5.")
+    if isinstance(newton_hold, bool) or not isinstance(newton_hold, int | np.integer) or newton_hold < 0:
+        raise ValueError(f"`newton_hold` = {newton_hold!r}: expected a non-negative integer.")
     if t0 == t_bound:  # nothing to integrate: every t_eval point equals t0
         return RadauResult(
             t=t_ev.copy(),
@@ -1365,6 +1379,7 @@ def solve_radau(
     n_at_t0 = int(np.count_nonzero(t_ev == t0))  # leading points (t_eval is sorted)
     y_out[:n_at_t0] = y0_arr
     counters[K_NOUT] = n_at_t0
+    counters[K_NEWTON_HOLD] = newton_hold
     _ensure_core_compiled()
     t_last = _radau_core(
         fun,

@@ -329,6 +329,26 @@ def test_argument_checks() -> None:
         solve_radau(square_fun, (0.0, 1.0), y0, np.array([1.0]), atol=-1.0)
 
 
+def test_newton_hold_cuts_the_newton_failures_and_keeps_the_answer(vdp_reference) -> None:
+    """5 stages on the stiff Van der Pol at a loose tolerance: the step grows back to where Newton fails
+    unless it is held after a failure."""
+    t_eval, y_ref = vdp_reference
+    y0, mu = np.array([2.0, 0.0]), np.array([MU])
+    runs = {
+        hold: solve_radau(
+            vdp_fun, (0.0, VDP_T), y0, t_eval, rtol=1e-4, atol=1e-4, params=mu, stages=5, newton_hold=hold
+        )
+        for hold in (0, 20)
+    }
+    for res in runs.values():
+        assert res.status == 0, res.message
+        assert rel_err(res.y, y_ref) < 1e-2
+    assert runs[20].nrejected < 0.7 * runs[0].nrejected  # observed 22 against 45
+    assert runs[20].nlu < runs[0].nlu
+    with pytest.raises(ValueError, match=r"`newton_hold` = -1: expected a non-negative integer"):
+        solve_radau(vdp_fun, (0.0, 1.0), np.array([2.0, 0.0]), t_eval[:1], newton_hold=-1)
+
+
 def test_scaled_increments_and_second_order_keep_the_answer_and_cut_the_cost() -> None:
     """The options the crane uses (fd_scale, min_jac_age, second_order) on the stiff pair: the same exact
     answer, far fewer Jacobians and LU factorisations than scipy's adaptive increments."""
