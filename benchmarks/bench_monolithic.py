@@ -5,15 +5,15 @@ reference solve.
                                           [--skip-baseline]
 
 Rows: the baseline ``solve_ivp(method="Radau")`` on the numba right-hand side (rtol 1e-8, atol 1e-10);
-"ours", the default solver (``hybridlab.analysis.radau``, 5-stage Radau IIA) at ``--rtol`` (1e-7,
-atol = rtol / 100), the tolerance at which it is at least as accurate as the baseline here; "ours-3",
-scipy's 3-stage algorithm in the same numba code at the baseline's tolerances; "ours-1e-8", the default
-solver at the baseline's tolerances; the reference (5 stages, rtol 1e-10, atol 1e-12) and a tighter
-solve (rtol 1e-11, atol 1e-13) to show that the reference has converged.  Accuracy is the relative L2
-difference, over the whole run, of the state vector a_s of Eq. (B.2) from the reference's; the error
-norms of Eqs. (163)-(165) of each hybrid run are taken against one tight RS run.  Wall times exclude
-numba compilation (every solver is warmed up by a short run first).  The last lines compare ours with the
-baseline: the speed-up and whether ours' error is at most the baseline's.
+"ours", the default solver (``hybridlab.analysis.radau``, 5-stage Radau IIA) at ``--rtol`` (1e-7, atol =
+rtol / 100), the tolerance at which it is at least as accurate as the baseline here; "ours-3", the 3-stage
+method of the same solver (with simulate's options) at the baseline's tolerances; "ours-1e-8", the default
+solver at the baseline's tolerances; the reference (5 stages, rtol 1e-10, atol 1e-12) and a tighter solve
+(rtol 1e-11, atol 1e-13) to show that the reference has converged. Accuracy is the relative L2 difference,
+over the whole run, of the state vector a_s of Eq. (B.2) from the reference's; the error norms of Eqs.
+(163)-(165) of each hybrid run are taken against one tight RS run. Wall times exclude numba compilation
+(every solver is warmed up by a short run first). The last lines compare ours with the baseline: the
+speed-up and whether ours' error is at most the baseline's.
 """
 
 from __future__ import annotations
