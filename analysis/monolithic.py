@@ -22,6 +22,14 @@ Method = Literal["radau", "scipy-radau"]
 # stages, Omega = 3.4, rtol 1e-6, t = 300: rejections 1,602 -> 325, LUs 16,866 -> 6,369, 17 % faster;
 # HS1, HS3 and RS have no Newton failures there and are unchanged.
 NEWTON_HOLD = 20
+STAGES = (3, 5)  # the Radau IIA methods of hybridlab.analysis.radau
+
+
+def stages_problems(stages: object) -> list[str]:
+    """[] or the one problem with a number of Radau IIA stages (SolverOptions and RunSettings check it)."""
+    if isinstance(stages, bool) or stages not in STAGES:
+        return [f"stages = {stages!r} (expected {' or '.join(map(str, STAGES))})"]
+    return []
 
 
 @dataclass(frozen=True)
@@ -47,8 +55,7 @@ class SolverOptions:
                 problems.append(f"{name} = {v!r} must be a positive finite number")
         if self.method not in ("radau", "scipy-radau"):
             problems.append(f"method = {self.method!r} (expected 'radau' or 'scipy-radau')")
-        if isinstance(self.stages, bool) or self.stages not in (3, 5):
-            problems.append(f"stages = {self.stages!r} (expected 3 or 5)")
+        problems += stages_problems(self.stages)
         if problems:
             raise ConfigError(problems)
 

@@ -132,8 +132,9 @@ class RunSettings:
             for k, v in asdict(self).items()
             if k != "stages" and not (math.isfinite(v) and (v > 0 or (k == "amplitude" and v == 0)))
         ]
-        if isinstance(self.stages, bool) or self.stages not in (3, 5):
-            problems.append(f"stages = {self.stages!r} (expected 3 or 5)")
+        from hybridlab.analysis.monolithic import stages_problems  # (lazy, as everywhere in this module)
+
+        problems += stages_problems(self.stages)
         if problems:
             raise ConfigError(problems)
 
