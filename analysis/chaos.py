@@ -5,8 +5,9 @@ RS itself is chaotic at a forcing frequency Omega (the payload swings out toward
 spherical coordinates, paper-notes N10), a change of the start far below any hybrid error grows to order
 one, and a large E_s^WS then says nothing about the hybrid split.
 
-`sensitivity` measures this for one Omega. It solves RS a second time from the Table A.5 state with phi
-moved by `perturbation` (1e-9 by default) and follows the distance of the two state vectors of Eq. (B.2),
+`reference_with_twin` measures this for one Omega. It solves RS together with a twin RS' started from the
+Table A.5 state with phi moved by `perturbation` (1e-9 by default) and follows the distance of the two
+state vectors of Eq. (B.2),
 
     d(t) = || a_s(t) - a_s'(t) ||,
 
@@ -20,27 +21,42 @@ sampled every `sample_dt`. From it:
 * the regime: "chaotic" if G >= 1e6 (the 1e-9 change has grown to 1e-3 or more within the run),
   "sensitive" if G >= 1e3, else "regular".
 
-At rtol = 1e-8 the solver's own differences between the two runs are ~1e-9 as well, so a regular run shows
-G of a few to ~10 (solver noise that does not grow); the thresholds sit two and five decades above it.
+The two runs must see the same discretisation, or d(t) measures the solver instead of the crane: solved
+apart, their step sequences part after a while and d(t) jumps to the size of the local errors (at rtol 1e-5
+that made 173 of 199 Omega of the full sweep "sensitive"). `reference_with_twin` therefore solves RS and
+its twin RS' as one ODE of twice the size (`rhs_pair`): one error test, one step sequence, one Newton
+iteration count and one Jacobian schedule for both. The numerical flow is then a smooth map of the
+initial state, d(t) is its derivative applied to the 1e-9 change (plus O(1e-18)), and that derivative
+approximates the crane's own to the tolerance. G then hardly depends on the tolerance: over t = 1000 at
+rtol 1e-5, 1e-6 and 1e-8 it is 1.68 at all three for Omega = 3.0 and 117, 114, 114 for Omega = 1.75,
+where the twins solved apart gave 1.1e3, 131, 1.8 and 1.5e6, 4.1e3, 113.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+import time
+from dataclasses import asdict, dataclass
 from typing import Literal
 
 import numpy as np
+from numba import njit
 
-from hybridlab.analysis.monolithic import Solution, SolverOptions, simulate
+from hybridlab.analysis.monolithic import Solution, SolverOptions, integrate, state_vector
 from hybridlab.analysis.norms import whole_system
-from hybridlab.errors import ConfigError
+from hybridlab.analysis.radau import FUN_SIGNATURE
+from hybridlab.analysis.systems import load_system
+from hybridlab.errors import ConfigError, RunError
+from hybridlab.mechanics.generated import system_RS as _rs
+from hybridlab.mechanics.parameters import CraneParameters
 
 Regime = Literal["regular", "sensitive", "chaotic"]
 SENSITIVE_GROWTH = 1e3
 CHAOTIC_GROWTH = 1e6
 SATURATION = 0.01  # fraction of the rms size of a_s at which d(t) counts as saturated
 PERTURBED_COORDINATE = "phi"
+_NQ = _rs.NQ  # RS: 12 coordinates, and its state (q, qd) has no actuator part
+assert _rs.N_STATE == 2 * _NQ
 
 
 @dataclass(frozen=True)
@@ -84,34 +100,79 @@ def separation_measures(t: np.ndarray, a: np.ndarray, b: np.ndarray, perturbatio
     return Sensitivity(perturbation, growth, lyap, t_b, float(d[-1]), floor, classify(growth))
 
 
-def sensitivity(
-    reference: Solution,
-    options: SolverOptions | None = None,
+@njit(FUN_SIGNATURE, cache=True)
+def rhs_pair(t, y, p, out):  # type: ignore[no-untyped-def]
+    """RS and its twin RS' as one ODE, fun(t, y, p, out) with y = [q, q', qd, qd'] (4 x 12, Eq. B.1 order
+    of system_RS.COORDINATES), so that the first 24 rows are positions whose rates are the next 24 (the
+    solver's second-order reduction, radau.solve_radau's ``second_order = 24``)."""
+    n = _NQ
+    a = np.empty(2 * n)
+    b = np.empty(2 * n)
+    fa = np.empty(2 * n)
+    fb = np.empty(2 * n)
+    for i in range(n):
+        a[i] = y[i]
+        b[i] = y[n + i]
+        a[n + i] = y[2 * n + i]
+        b[n + i] = y[3 * n + i]
+    _rs.rhs(t, a, p, fa)
+    _rs.rhs(t, b, p, fb)
+    for i in range(n):
+        out[i] = fa[i]
+        out[n + i] = fb[i]
+        out[2 * n + i] = fa[n + i]
+        out[3 * n + i] = fb[n + i]
+
+
+def _split_pair(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The (m, 24) solver states of RS and of RS' from the (m, 48) paired states of `rhs_pair`."""
+    n = _NQ
+    return np.hstack([y[:, :n], y[:, 2 * n : 3 * n]]), np.hstack([y[:, n : 2 * n], y[:, 3 * n :]])
+
+
+def reference_with_twin(
+    params: CraneParameters,
     *,
+    duration: float,
+    options: SolverOptions | None = None,
     perturbation: float = 1e-9,
     sample_dt: float = 0.1,
-) -> Sensitivity:
-    """Re-solve `reference` (an RS run) from its start with phi moved by `perturbation`; see module doc.
+) -> tuple[Solution, Sensitivity]:
+    """RS over [0, duration] from Table A.5 and its sensitivity, from one paired solve (module docstring).
 
-    The perturbed run uses the tolerances of `options` (give the reference's own). It is sampled every
-    `sample_dt` (rounded to a multiple of the reference's output step) to save the observation cost.
+    The RS solution is the pair's first half, with every output and observable of `simulate`; the step
+    sequence is the pair's, so it matches a lone `simulate("RS")` to the tolerance, not bit for bit.
+    d(t) is sampled every `sample_dt` (rounded to a multiple of ``options.dt_out``). Method "radau" only.
     """
-    if reference.system.name != "RS":
-        raise ConfigError(f"sensitivity is measured on RS, not {reference.system.name!r}")
-    if not (math.isfinite(perturbation) and perturbation > 0):
-        raise ConfigError(f"perturbation = {perturbation!r} must be a positive finite number")
-    sys_ = reference.system
-    duration = float(reference.t[-1])
-    dt_ref = float(reference.t[1] - reference.t[0])
-    every = max(1, round(sample_dt / dt_ref))
-    t_ref = reference.t[::every]
-    if not math.isclose(t_ref[-1], duration, rel_tol=1e-12):
-        every, t_ref = 1, reference.t
-    y0 = reference.y[0].copy()
-    y0[sys_.coordinates.index(PERTURBED_COORDINATE)] += perturbation
     options = options or SolverOptions()
-    opts = replace(options, dt_out=dt_ref * every)
-    perturbed = simulate("RS", reference.params, duration=duration, options=opts, y0=y0)
-    a, b = reference.state_vector()[::every], perturbed.state_vector()
-    n = min(a.shape[0], b.shape[0], t_ref.size)
-    return separation_measures(t_ref[:n], a[:n], b[:n], perturbation)
+    if not (isinstance(perturbation, int | float) and math.isfinite(perturbation) and perturbation > 0):
+        raise ConfigError(f"perturbation = {perturbation!r} must be a positive finite number")
+    if not (isinstance(duration, int | float) and math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"duration = {duration!r} must be a positive finite number")
+    if options.method != "radau":
+        raise ConfigError(f"method = {options.method!r}: the paired twin needs our solver, 'radau'")
+    sys_ = load_system("RS")
+    p = sys_.parameter_vector(params)
+    y0 = sys_.initial_state(params)
+    y0_twin = y0.copy()
+    y0_twin[sys_.coordinates.index(PERTURBED_COORDINATE)] += perturbation
+    n = _NQ
+    y0_pair = np.concatenate([y0[:n], y0_twin[:n], y0[n:], y0_twin[n:]])
+    n_out = round(duration / options.dt_out)
+    t = np.linspace(0.0, n_out * options.dt_out, n_out + 1)
+    if t[-1] < duration - 1e-12:
+        t = np.append(t, duration)
+    start = time.perf_counter()
+    y_pair, stats = integrate(rhs_pair, p, y0_pair, t, options, nq=2 * n, name="RS with its twin")
+    wall = time.perf_counter() - start
+    y, y_twin = _split_pair(y_pair)
+    if not np.all(np.isfinite(y_pair)):
+        raise RunError("RS with its twin: the state became non-finite")
+    stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
+    observed = np.empty((t.size, len(sys_.observables)))
+    sys_.module.observe_series(t, np.ascontiguousarray(y), p, False, observed)
+    rs = Solution(sys_, params, t, y, observed, False, wall, stats)
+    every = max(1, round(sample_dt / options.dt_out))
+    a = state_vector(sys_, params, y[::every])
+    b = state_vector(sys_, params, y_twin[::every])
+    return rs, separation_measures(t[::every], a, b, perturbation)

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -87,11 +87,7 @@ class Solution:
 
     def state_vector(self) -> np.ndarray:
         """a_s = [a_d, a_v] of Eq. (B.2): (m, 24), the 12 reference coordinates and their rates."""
-        names = ["dR" if c == "R" else c for c in STATE_COORDINATES]
-        cols = [self.system.coordinates.index(c) for c in names]
-        a = np.hstack([self.y[:, cols], self.y[:, [self.system.nq + c for c in cols]]])
-        a[:, 0] += self.params.lengths.R_0  # the solver's coordinate is the stretch dR = R - R_0
-        return a
+        return state_vector(self.system, self.params, self.y)
 
     def observable(self, name: str) -> np.ndarray:
         return self.observed[:, self.system.observables.index(name)]
@@ -109,6 +105,15 @@ class Solution:
     def interface_force(self, joint: str) -> np.ndarray:
         """(m, 3): (F_x, F_y, M_z) the actuator applies to the following side of a cut joint."""
         return np.column_stack([self.observable(f"{joint}.{c}") for c in ("F_x", "F_y", "M_z")])
+
+
+def state_vector(system: System, params: CraneParameters, y: np.ndarray) -> np.ndarray:
+    """a_s = [a_d, a_v] of Eq. (B.2), (m, 24), from the solver states y (m, N_STATE) of `system`."""
+    names = ["dR" if c == "R" else c for c in STATE_COORDINATES]
+    cols = [system.coordinates.index(c) for c in names]
+    a = np.hstack([y[:, cols], y[:, [system.nq + c for c in cols]]])
+    a[:, 0] += params.lengths.R_0  # the solver's coordinate is the stretch dR = R - R_0
+    return a
 
 
 def simulate(
@@ -134,6 +139,34 @@ def simulate(
         t_eval = np.append(t_eval, duration)
     fun = sys_.module.rhs_ideal if ideal else sys_.module.rhs
     start = time.perf_counter()
+    y, stats = integrate(fun, p, y_start, t_eval, options, nq=sys_.nq, name=system)
+    wall = time.perf_counter() - start
+    if not np.all(np.isfinite(y)):
+        raise RunError(f"{system}: the state became non-finite")
+    # How close the payload came to the pole of its spherical coordinates (paper-notes N10).
+    stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
+    observed = np.empty((t_eval.size, len(sys_.observables)))
+    sys_.module.observe_series(t_eval, np.ascontiguousarray(y), p, ideal, observed)
+    return Solution(sys_, params, t_eval, y, observed, ideal, wall, stats)
+
+
+def integrate(
+    fun: Any,
+    p: np.ndarray,
+    y_start: np.ndarray,
+    t_eval: np.ndarray,
+    options: SolverOptions,
+    *,
+    nq: int,
+    name: str,
+) -> tuple[np.ndarray, dict[str, float]]:
+    """Integrate ``y' = fun(t, y, p, out)`` from ``y_start`` at t = 0 to ``t_eval[-1]`` with `options`.
+
+    The one place that turns SolverOptions into a solver call (simulate, and chaos's paired reference).
+    ``fun`` is a generated right-hand side of FUN_SIGNATURE (hybridlab.analysis.radau) whose first
+    ``nq`` rows are q' = qd. Returns y at ``t_eval``, shape (len(t_eval), len(y_start)), and the solver's
+    counters; raises RunError (naming `name`) if the solver stops early.
+    """
     if options.method == "radau":
         from hybridlab.analysis.radau import solve_radau
 
@@ -144,7 +177,7 @@ def simulate(
         # for a while after a Newton failure.
         res = solve_radau(
             fun,
-            (0.0, float(duration)),
+            (0.0, float(t_eval[-1])),
             y_start,
             t_eval,
             rtol=options.rtol,
@@ -152,12 +185,12 @@ def simulate(
             params=p,
             fd_scale=options.atol / options.rtol,
             min_jac_age=10,
-            second_order=sys_.nq,
+            second_order=nq,
             stages=options.stages,
             newton_hold=NEWTON_HOLD,
         )
         if res.status != 0:
-            raise RunError(f"{system} solver stopped at t <= {duration}: {res.message}")
+            raise RunError(f"{name} solver stopped at t <= {t_eval[-1]}: {res.message}")
         y = res.y
         stats = {
             "nsteps": res.nsteps,
@@ -187,7 +220,7 @@ def simulate(
 
         sol = solve_ivp(
             f,
-            (0.0, float(duration)),
+            (0.0, float(t_eval[-1])),
             y_start,
             method=CountingRadau,
             t_eval=t_eval,
@@ -195,14 +228,7 @@ def simulate(
             atol=options.atol,
         )
         if sol.status != 0:
-            raise RunError(f"{system} solver failed: {sol.message}")
+            raise RunError(f"{name} solver failed: {sol.message}")
         y = sol.y.T
         stats = {**counts, "njev": int(sol.njev), "nlu": int(sol.nlu), "stages": 3}
-    wall = time.perf_counter() - start
-    if not np.all(np.isfinite(y)):
-        raise RunError(f"{system}: the state became non-finite")
-    # How close the payload came to the pole of its spherical coordinates (paper-notes N10).
-    stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
-    observed = np.empty((t_eval.size, len(sys_.observables)))
-    sys_.module.observe_series(t_eval, np.ascontiguousarray(y), p, ideal, observed)
-    return Solution(sys_, params, t_eval, y, observed, ideal, wall, stats)
+    return y, stats

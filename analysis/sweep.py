@@ -113,6 +113,11 @@ def parse_systems(text: str) -> tuple[str, ...]:
     return tuple(s for s in ALL_SYSTEMS if s in names or s == "RS")
 
 
+# How RS's twin is solved for the chaos test: 1, apart from RS (before this was stored); 2, paired with
+# RS in one ODE (chaos.reference_with_twin). A resume must not mix the two kinds of sensitivity.
+SENSITIVITY_METHOD = 2
+
+
 @dataclass(frozen=True)
 class RunSettings:
     """What every run of one sweep shares (stored in <out>/sweep.json; a resume must match it)."""
@@ -196,10 +201,11 @@ class RunStore:
     def check_manifest(self, settings: RunSettings) -> None:
         """Write <out>/sweep.json, or check that the one there has the same settings (ConfigError)."""
         path = self.out / "sweep.json"
-        mine = asdict(settings)
+        mine = asdict(settings) | {"sensitivity_method": SENSITIVITY_METHOD}
         old = _read_json(path)
         if old is not None:
             old.setdefault("stages", 3)  # a sweep from before the 5-stage method was solved with 3
+            old.setdefault("sensitivity_method", 1)  # and its twin apart from RS
             differ = [
                 f"{k} = {old.get(k)!r} there, {v!r} asked"
                 for k, v in mine.items()
@@ -271,17 +277,22 @@ def _record(system: str, omega: float, settings: RunSettings) -> dict[str, Any]:
 
 
 def reference_task(settings: RunSettings, omega: float, with_chaos: bool) -> ReferenceRun:
-    """Solve RS at `omega`; with `with_chaos`, also its sensitivity (chaos.sensitivity)."""
-    from hybridlab.analysis.chaos import sensitivity
+    """Solve RS at `omega`; with `with_chaos`, together with its twin for the sensitivity (one paired
+    solve, chaos.reference_with_twin)."""
+    from hybridlab.analysis.chaos import reference_with_twin
     from hybridlab.analysis.monolithic import simulate
 
     start = time.perf_counter()
-    sol = simulate("RS", _params(settings, omega), duration=settings.duration, options=_options(settings))
+    params, options = _params(settings, omega), _options(settings)
+    if with_chaos:
+        sol, sens = reference_with_twin(
+            params, duration=settings.duration, options=options, perturbation=settings.perturbation
+        )
+    else:
+        sol = simulate("RS", params, duration=settings.duration, options=options)
     rec = _record("RS", omega, settings) | {"status": "ok", "solver": sol.stats}
     if with_chaos:
-        rec["sensitivity"] = sensitivity(
-            sol, _options(settings), perturbation=settings.perturbation
-        ).as_dict()
+        rec["sensitivity"] = sens.as_dict()
     rec["wall_time_s"] = time.perf_counter() - start
     return ReferenceRun(rec, sol.t, sol.y, sol.observed)
 

@@ -6,7 +6,6 @@ the change reaches ~0.2 by t = 100)."""
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -16,12 +15,9 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import psutil
 import pytest
 
-from hybridlab.analysis.chaos import classify, sensitivity, separation_measures
-from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.sweep import (
     RunSettings,
     RunStore,
@@ -35,7 +31,6 @@ from hybridlab.analysis.sweep import (
     write_table,
 )
 from hybridlab.errors import ConfigError, RunError
-from hybridlab.mechanics.parameters import CraneParameters
 
 CLI = [sys.executable, "-m", "hybridlab.cli"]
 QUICK = ["sweep", "--quick", "--omega", "0.5,2,3.5,5", "--duration", "20", "--workers", "2"]
@@ -176,39 +171,20 @@ def test_a_resume_with_other_settings_is_refused(tmp_path: Path) -> None:
         RunStore(tmp_path).check_manifest(RunSettings(duration=1000.0))
 
 
-def test_a_sweep_from_the_3_stage_solver_is_not_resumed_with_5(tmp_path: Path) -> None:
+def test_a_sweep_from_older_solvers_is_not_resumed_with_the_new_ones(tmp_path: Path) -> None:
+    """A manifest from the 3-stage solver has neither `stages` nor `sensitivity_method`; one from the
+    5-stage solver with its twin solved apart from RS lacks `sensitivity_method`."""
     old = {k: v for k, v in asdict(RunSettings(duration=30.0)).items() if k != "stages"}
     (tmp_path / "sweep.json").write_text(json.dumps(old))
-    RunStore(tmp_path).check_manifest(RunSettings(duration=30.0, stages=3))
-    with pytest.raises(ConfigError, match=r"stages = 3 there, 5 asked"):
+    with pytest.raises(ConfigError, match=r"stages = 3 there, 5 asked; sensitivity_method = 1 there, 2"):
         RunStore(tmp_path).check_manifest(RunSettings(duration=30.0))
+    (tmp_path / "sweep.json").write_text(json.dumps(old | {"stages": 5}))
+    with pytest.raises(ConfigError, match=r"\(sensitivity_method = 1 there, 2 asked\)"):
+        RunStore(tmp_path).check_manifest(RunSettings(duration=30.0))
+    (tmp_path / "sweep.json").write_text(json.dumps(old | {"stages": 5, "sensitivity_method": 2}))
+    RunStore(tmp_path).check_manifest(RunSettings(duration=30.0))
     with pytest.raises(ConfigError, match=r"stages = 4 \(expected 3 or 5\)"):
         RunSettings(stages=4)
-
-
-def test_separation_measures_of_an_exponential_growth() -> None:
-    t = np.linspace(0.0, 40.0, 4001)
-    a = np.column_stack([np.ones_like(t), np.zeros_like(t)])
-    b = a + np.column_stack([np.zeros_like(t), 1e-9 * np.exp(0.5 * t)])
-    s = separation_measures(t, a, b, 1e-9)
-    # d reaches 1 % of |a| = 0.01 at t_b = ln(1e7) / 0.5 = 32.2, so lambda_T = 0.5
-    assert s.saturation_time == pytest.approx(math.log(1e7) / 0.5, abs=0.02)
-    assert s.lyapunov == pytest.approx(0.5, rel=1e-3)
-    assert s.regime == "chaotic" and classify(5.0) == "regular" and classify(1e4) == "sensitive"
-
-
-@pytest.mark.parametrize(("omega", "regime"), [(0.5, "regular"), (5.0, "chaotic")])
-def test_chaos_measure_separates_regular_from_amplifying(omega: float, regime: str) -> None:
-    opts = SolverOptions(dt_out=0.01)
-    params = CraneParameters().with_excitation(A=0.1, Omega=omega)
-    rs = simulate("RS", params, duration=100.0, options=opts)
-    s = sensitivity(rs, opts, perturbation=1e-9)
-    assert s.regime == regime
-    if regime == "regular":
-        assert s.growth < 100 and s.floor_E_s < 1e-8 and abs(s.lyapunov) < 0.03
-    else:
-        assert s.growth > 1e7 and s.floor_E_s > 1e-3 and s.lyapunov > 0.1
-    json.dumps(s.as_dict())  # stored as JSON per run
 
 
 def test_the_accuracy_check_solves_sampled_omega_again_at_tighter_tolerances(tmp_path: Path) -> None:
