@@ -124,10 +124,9 @@ def rhs_pair(t, y, p, out):  # type: ignore[no-untyped-def]
         out[3 * n + i] = fb[n + i]
 
 
-def _split_pair(y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The (m, 24) solver states of RS and of RS' from the (m, 48) paired states of `rhs_pair`."""
-    n = _NQ
-    return np.hstack([y[:, :n], y[:, 2 * n : 3 * n]]), np.hstack([y[:, n : 2 * n], y[:, 3 * n :]])
+def _half(y: np.ndarray, twin: int) -> np.ndarray:
+    """The (m, 24) solver states of RS (twin 0) or of RS' (twin 1) from the (m, 48) states of `rhs_pair`."""
+    return y.reshape(y.shape[0], 4, _NQ)[:, twin::2].reshape(y.shape[0], 2 * _NQ)
 
 
 def reference_with_twin(
@@ -165,14 +164,14 @@ def reference_with_twin(
     start = time.perf_counter()
     y_pair, stats = integrate(rhs_pair, p, y0_pair, t, options, nq=2 * n, name="RS with its twin")
     wall = time.perf_counter() - start
-    y, y_twin = _split_pair(y_pair)
+    y = _half(y_pair, 0)
     if not np.all(np.isfinite(y_pair)):
         raise RunError("RS with its twin: the state became non-finite")
     stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
     observed = np.empty((t.size, len(sys_.observables)))
-    sys_.module.observe_series(t, np.ascontiguousarray(y), p, False, observed)
+    sys_.module.observe_series(t, np.ascontiguousarray(y), p, False, True, observed)
     rs = Solution(sys_, params, t, y, observed, False, wall, stats)
     every = max(1, round(sample_dt / options.dt_out))
     a = state_vector(sys_, params, y[::every])
-    b = state_vector(sys_, params, y_twin[::every])
+    b = state_vector(sys_, params, _half(y_pair[::every], 1))
     return rs, separation_measures(t[::every], a, b, perturbation)

@@ -138,7 +138,7 @@ def free_vibration_spectrum(
     """
     params = (params or CraneParameters()).with_excitation(A=0.0)
     options = options or SolverOptions(dt_out=0.05)
-    sol = simulate(system, params, duration=duration, options=options)
+    sol = simulate(system, params, duration=duration, options=options, forces=False)
     x = sol.state_vector()[:, : len(STATE_COORDINATES)]
     x = x - x.mean(axis=0)
     win = np.hanning(x.shape[0])[:, None]

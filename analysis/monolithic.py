@@ -100,18 +100,21 @@ class Solution:
         """(m, 6): pose (x, y, delta) and its rates at `joint` on side C or P (Eqs. B.4-B.6)."""
         s = self.system.sides(joint)[side]
         comps = ("x", "y", "delta", "x_d", "y_d", "delta_d")
-        return np.column_stack([self.observable(f"{joint}.{s}.{c}") for c in comps])
+        return self.observed[:, [self.system.observables.index(f"{joint}.{s}.{c}") for c in comps]]
 
     def interface_force(self, joint: str) -> np.ndarray:
         """(m, 3): (F_x, F_y, M_z) the actuator applies to the following side of a cut joint."""
-        return np.column_stack([self.observable(f"{joint}.{c}") for c in ("F_x", "F_y", "M_z")])
+        f = self.observed[:, [self.system.observables.index(f"{joint}.{c}") for c in ("F_x", "F_y", "M_z")]]
+        if np.isnan(f[0, 0]):
+            raise ConfigError(f"{self.system.name}: the interface forces were not observed (forces=False)")
+        return f
 
 
 def state_vector(system: System, params: CraneParameters, y: np.ndarray) -> np.ndarray:
     """a_s = [a_d, a_v] of Eq. (B.2), (m, 24), from the solver states y (m, N_STATE) of `system`."""
     names = ["dR" if c == "R" else c for c in STATE_COORDINATES]
     cols = [system.coordinates.index(c) for c in names]
-    a = np.hstack([y[:, cols], y[:, [system.nq + c for c in cols]]])
+    a = y[:, cols + [system.nq + c for c in cols]]
     a[:, 0] += params.lengths.R_0  # the solver's coordinate is the stretch dR = R - R_0
     return a
 
@@ -124,8 +127,14 @@ def simulate(
     options: SolverOptions | None = None,
     ideal: bool = False,
     y0: np.ndarray | None = None,
+    forces: bool = True,
 ) -> Solution:
-    """Solve `system` ("RS", "HS1", "HS2", "HS3") from Table A.5 (or `y0`) over [0, duration]."""
+    """Solve `system` ("RS", "HS1", "HS2", "HS3") from Table A.5 (or `y0`) over [0, duration].
+
+    forces = False does not observe the interface forces (Solution.interface_force then raises): they
+    need the equations of motion at every output, half of the observation's cost, and the error norms
+    of Eqs. (163)-(165) do not use them.
+    """
     params = params or CraneParameters()
     options = options or SolverOptions()
     if not (isinstance(duration, int | float) and np.isfinite(duration) and duration > 0):
@@ -146,7 +155,7 @@ def simulate(
     # How close the payload came to the pole of its spherical coordinates (paper-notes N10).
     stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
     observed = np.empty((t_eval.size, len(sys_.observables)))
-    sys_.module.observe_series(t_eval, np.ascontiguousarray(y), p, ideal, observed)
+    sys_.module.observe_series(t_eval, np.ascontiguousarray(y), p, ideal, forces, observed)
     return Solution(sys_, params, t_eval, y, observed, ideal, wall, stats)
 
 

@@ -310,7 +310,7 @@ def hybrid_task(settings: RunSettings, system: str, omega: float, ref: Reference
 
     start = time.perf_counter()
     params = _params(settings, omega)
-    hyb = simulate(system, params, duration=settings.duration, options=_options(settings))
+    hyb = simulate(system, params, duration=settings.duration, options=_options(settings), forces=False)
     rs = Solution(load_system("RS"), params, ref.t, ref.y, ref.observed, False, 0.0, {})
     norms = error_norms(rs, hyb).final()
     return _record(system, omega, settings) | {

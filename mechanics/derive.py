@@ -341,36 +341,57 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     L.append("@njit(cache=True)\ndef rhs_ideal(t, y, p, out):")
     L.append('    """y\' = f(t, y) with ideal actuators u_p = u_c (solver signature: fun(t, y, p, out))."""')
     L.append(f"    lam = np.empty({3 * ni})\n    evaluate(t, y, p, True, out, lam)\n\n")
-    # observe
-    L.append("@njit(cache=True)\ndef observe(t, y, p, ideal, out):")
-    L.append(f'    """Writes out[{len(obs)}] = OBSERVABLES at (t, y)."""')
+    # observe: one row function on caller-owned scratch (observe_series allocates it once per series)
+    scratch = _Work()
+    body_views = [c for c in body_code if "mass" not in c and "forces" not in c]
+    obs_row: list[str] = []
     if ni:  # the interface forces come from the equations of motion; nothing else needs them
-        L.append(
-            f"    dy = np.empty({n_y})\n    lam = np.zeros({3 * ni})\n    evaluate(t, y, p, ideal, dy, lam)"
+        obs_row.append(
+            "    if forces:\n        evaluate(t, y, p, ideal, dy, lam)\n    else:\n        lam[:] = np.nan"
         )
-    L.append("    g = np.empty(6)\n    ground(t, p, g)")
-    L += [c for c in body_code if "mass" not in c and "forces" not in c]
-    L.append("    T = 0.0\n    U = 0.0")
+    obs_row.append(scratch.view("g", 6))
+    obs_row.append("    ground(t, p, g)")
+    obs_row += body_views
+    obs_row.append("    T = 0.0\n    U = 0.0")
     for k, g in enumerate(groups):
-        L.append(f"    Tk, Uk = body_{body_name(g)}.energy(q{k}, qd{k}, g, p)\n    T += Tk\n    U += Uk")
+        obs_row.append(f"    Tk, Uk = body_{body_name(g)}.energy(q{k}, qd{k}, g, p)\n    T += Tk\n    U += Uk")
     cut_index = {c.joint: i for i, c in enumerate(split.cuts)}
     for jn, joint in enumerate(JOINTS):
         for sn, member in enumerate((MEMBERS[jn], MEMBERS[jn + 1])):
-            k, code = port_call(joint, member, "o")
+            k, code = port_call(joint, member, f"o{2 * jn + sn}", scratch)
             base = (2 * jn + sn) * 6
-            L.append(code)
-            L.append(f"    out[{base}:{base + 3}] = pos_o\n    out[{base + 3}:{base + 6}] = vel_o")
+            obs_row.append(code)
+            tag = f"o{2 * jn + sn}"
+            obs_row.append(f"    out[{base}:{base + 3}] = pos_{tag}\n    out[{base + 3}:{base + 6}] = vel_{tag}")
         fb = 24 + 3 * jn
         if joint in cut_index:
-            L.append(f"    out[{fb}:{fb + 3}] = lam[{3 * cut_index[joint]}:{3 * cut_index[joint] + 3}]")
+            obs_row.append(f"    out[{fb}:{fb + 3}] = lam[{3 * cut_index[joint]}:{3 * cut_index[joint] + 3}]")
         else:
-            L.append(f"    out[{fb}:{fb + 3}] = 0.0")
-    L.append("    out[30] = T\n    out[31] = U\n\n")
-    L.append("@njit(cache=True)\ndef observe_series(t, y, p, ideal, out):")
+            obs_row.append(f"    out[{fb}:{fb + 3}] = 0.0")
+    obs_row.append("    out[30] = T\n    out[31] = U\n\n")
+    L.append(f"OBSERVE_SCRATCH = {scratch.size}  # the size of observe_row's `work`\n\n")
+    L.append("@njit(cache=True)\ndef observe_row(t, y, p, ideal, forces, out, dy, lam, work):")
     L.append(
-        f'    """Writes out[k, :{len(obs)}] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, {n_y})."""'
+        f'    """Writes out[{len(obs)}] = OBSERVABLES at (t, y). forces = False leaves the cut joints\' interface\n'
+        "    forces NaN and skips the equations of motion, which only they need. Scratch: dy[N_STATE],\n"
+        '    lam[3 N_INTERFACES], work[OBSERVE_SCRATCH]."""'
     )
-    L.append("    for k in range(t.shape[0]):\n        observe(t[k], y[k], p, ideal, out[k])\n")
+    L += obs_row
+    L.append("@njit(cache=True)\ndef observe(t, y, p, ideal, out):")
+    L.append(f'    """Writes out[{len(obs)}] = OBSERVABLES at (t, y), the interface forces included."""')
+    L.append(
+        f"    observe_row(t, y, p, ideal, True, out, np.empty({n_y}), np.zeros({3 * ni}), "
+        "np.empty(OBSERVE_SCRATCH))\n\n"
+    )
+    L.append("@njit(cache=True)\ndef observe_series(t, y, p, ideal, forces, out):")
+    L.append(
+        f'    """Writes out[k, :{len(obs)}] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, {n_y});\n'
+        '    forces as in observe_row."""'
+    )
+    L.append(f"    dy = np.empty({n_y})\n    lam = np.zeros({3 * ni})\n    work = np.empty(OBSERVE_SCRATCH)")
+    L.append(
+        "    for k in range(t.shape[0]):\n        observe_row(t[k], y[k], p, ideal, forces, out[k], dy, lam, work)\n"
+    )
     return "\n".join(L)
 
 

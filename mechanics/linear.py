@@ -188,11 +188,15 @@ class LinearEquations:
         out[15], out[16] = tc + tp, uc + up
 
     def observe_series(
-        self, t: np.ndarray, y: np.ndarray, p: np.ndarray, ideal: bool, out: np.ndarray
+        self, t: np.ndarray, y: np.ndarray, p: np.ndarray, ideal: bool, forces: bool, out: np.ndarray
     ) -> None:
-        """`observe` at every row: out[k] at (t[k], y[k]); t (m,), y (m, N_STATE), out (m, n_obs)."""
+        """`observe` at every row: out[k] at (t[k], y[k]); t (m,), y (m, N_STATE), out (m, n_obs).
+
+        forces = False leaves the load cell NaN, as the generated systems' observe_series does."""
         for k in range(t.shape[0]):
             self.observe(float(t[k]), y[k], p, ideal, out[k])
+        if not forces:
+            out[:, 12:15] = np.nan
 
 
 @dataclass(frozen=True)

@@ -46,5 +46,5 @@ class Trajectory:
             for k in range(n):
                 y[:, 2 * nq + 9 * k : 2 * nq + 9 * k + 9] = x[:, :, k, :].reshape(len(self.t), 9)
         observed = np.empty((len(self.t), len(sys_.observables)))
-        sys_.module.observe_series(np.ascontiguousarray(self.t, dtype=float), y, p, False, observed)
+        sys_.module.observe_series(np.ascontiguousarray(self.t, dtype=float), y, p, False, True, observed)
         return Solution(sys_, cfg.params, self.t, y, observed, False, self.wall_time, {})

@@ -165,3 +165,22 @@ def test_table_a5_puts_the_interfaces_where_the_ground_is(paper: CraneParameters
     for side in ("upstream", "downstream"):
         x, y = (obs[sys_.observables.index(f"base.{side}.{c}")] for c in ("x", "y"))
         assert (x, y) == (1.0, pytest.approx(0.1))
+
+
+@pytest.mark.parametrize("system", ["HS1", "HS2", "HS3"])
+def test_observing_without_forces_changes_nothing_else(system: str, paper: CraneParameters) -> None:
+    """forces=False skips the equations of motion in the observation: every other observable is the
+    same to the bit, the interface forces are NaN, and asking a Solution for them is an error."""
+    with_f = simulate(system, paper, duration=2.0, options=SolverOptions(dt_out=0.05))
+    without = simulate(system, paper, duration=2.0, options=SolverOptions(dt_out=0.05), forces=False)
+    names = with_f.system.observables
+    force_cols = [i for i, n in enumerate(names) if n.endswith((".F_x", ".F_y", ".M_z"))]
+    cuts = with_f.system.split.cuts
+    cut_cols = [names.index(f"{c.joint}.{k}") for c in cuts for k in ("F_x", "F_y", "M_z")]
+    rest = [i for i in range(len(names)) if i not in force_cols]
+    assert np.array_equal(with_f.observed[:, rest], without.observed[:, rest])
+    assert np.all(np.isnan(without.observed[:, cut_cols])) and np.all(np.isfinite(with_f.observed))
+    joint = with_f.system.split.cuts[0].joint
+    assert np.max(np.abs(with_f.interface_force(joint))) > 0
+    with pytest.raises(ConfigError, match=rf"{system}: the interface forces were not observed"):
+        without.interface_force(joint)

@@ -114,13 +114,19 @@ def rhs_ideal(t, y, p, out):
     evaluate(t, y, p, True, out, lam)
 
 
+OBSERVE_SCRATCH = 129  # the size of observe_row's `work`
+
+
 @njit(cache=True)
-def observe(t, y, p, ideal, out):
-    """Writes out[32] = OBSERVABLES at (t, y)."""
-    dy = np.empty(39)
-    lam = np.zeros(3)
-    evaluate(t, y, p, ideal, dy, lam)
-    g = np.empty(6)
+def observe_row(t, y, p, ideal, forces, out, dy, lam, work):
+    """Writes out[32] = OBSERVABLES at (t, y). forces = False leaves the cut joints' interface
+    forces NaN and skips the equations of motion, which only they need. Scratch: dy[N_STATE],
+    lam[3 N_INTERFACES], work[OBSERVE_SCRATCH]."""
+    if forces:
+        evaluate(t, y, p, ideal, dy, lam)
+    else:
+        lam[:] = np.nan
+    g = work[0:6]
     ground(t, p, g)
     q0 = y[0:8]
     qd0 = y[15:23]
@@ -134,42 +140,52 @@ def observe(t, y, p, ideal, out):
     Tk, Uk = body_cabin_boom.energy(q1, qd1, g, p)
     T += Tk
     U += Uk
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 8))
-    c_o = np.empty(3)
-    body_support.port_base(q0, qd0, g, p, pos_o, vel_o, J_o, c_o)
-    out[0:3] = pos_o
-    out[3:6] = vel_o
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 7))
-    c_o = np.empty(3)
-    body_cabin_boom.port_base(q1, qd1, g, p, pos_o, vel_o, J_o, c_o)
-    out[6:9] = pos_o
-    out[9:12] = vel_o
+    pos_o0 = work[6:9]
+    vel_o0 = work[9:12]
+    J_o0 = work[12:36].reshape((3, 8))
+    c_o0 = work[36:39]
+    body_support.port_base(q0, qd0, g, p, pos_o0, vel_o0, J_o0, c_o0)
+    out[0:3] = pos_o0
+    out[3:6] = vel_o0
+    pos_o1 = work[39:42]
+    vel_o1 = work[42:45]
+    J_o1 = work[45:66].reshape((3, 7))
+    c_o1 = work[66:69]
+    body_cabin_boom.port_base(q1, qd1, g, p, pos_o1, vel_o1, J_o1, c_o1)
+    out[6:9] = pos_o1
+    out[9:12] = vel_o1
     out[24:27] = lam[0:3]
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 7))
-    c_o = np.empty(3)
-    body_cabin_boom.port_boom(q1, qd1, g, p, pos_o, vel_o, J_o, c_o)
-    out[12:15] = pos_o
-    out[15:18] = vel_o
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 7))
-    c_o = np.empty(3)
-    body_cabin_boom.port_boom(q1, qd1, g, p, pos_o, vel_o, J_o, c_o)
-    out[18:21] = pos_o
-    out[21:24] = vel_o
+    pos_o2 = work[69:72]
+    vel_o2 = work[72:75]
+    J_o2 = work[75:96].reshape((3, 7))
+    c_o2 = work[96:99]
+    body_cabin_boom.port_boom(q1, qd1, g, p, pos_o2, vel_o2, J_o2, c_o2)
+    out[12:15] = pos_o2
+    out[15:18] = vel_o2
+    pos_o3 = work[99:102]
+    vel_o3 = work[102:105]
+    J_o3 = work[105:126].reshape((3, 7))
+    c_o3 = work[126:129]
+    body_cabin_boom.port_boom(q1, qd1, g, p, pos_o3, vel_o3, J_o3, c_o3)
+    out[18:21] = pos_o3
+    out[21:24] = vel_o3
     out[27:30] = 0.0
     out[30] = T
     out[31] = U
 
 
 @njit(cache=True)
-def observe_series(t, y, p, ideal, out):
-    """Writes out[k, :32] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, 39)."""
+def observe(t, y, p, ideal, out):
+    """Writes out[32] = OBSERVABLES at (t, y), the interface forces included."""
+    observe_row(t, y, p, ideal, True, out, np.empty(39), np.zeros(3), np.empty(OBSERVE_SCRATCH))
+
+
+@njit(cache=True)
+def observe_series(t, y, p, ideal, forces, out):
+    """Writes out[k, :32] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, 39);
+    forces as in observe_row."""
+    dy = np.empty(39)
+    lam = np.zeros(3)
+    work = np.empty(OBSERVE_SCRATCH)
     for k in range(t.shape[0]):
-        observe(t[k], y[k], p, ideal, out[k])
+        observe_row(t[k], y[k], p, ideal, forces, out[k], dy, lam, work)

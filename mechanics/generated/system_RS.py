@@ -76,10 +76,15 @@ def rhs_ideal(t, y, p, out):
     evaluate(t, y, p, True, out, lam)
 
 
+OBSERVE_SCRATCH = 186  # the size of observe_row's `work`
+
+
 @njit(cache=True)
-def observe(t, y, p, ideal, out):
-    """Writes out[32] = OBSERVABLES at (t, y)."""
-    g = np.empty(6)
+def observe_row(t, y, p, ideal, forces, out, dy, lam, work):
+    """Writes out[32] = OBSERVABLES at (t, y). forces = False leaves the cut joints' interface
+    forces NaN and skips the equations of motion, which only they need. Scratch: dy[N_STATE],
+    lam[3 N_INTERFACES], work[OBSERVE_SCRATCH]."""
+    g = work[0:6]
     ground(t, p, g)
     q0 = y[0:12]
     qd0 = y[12:24]
@@ -88,42 +93,52 @@ def observe(t, y, p, ideal, out):
     Tk, Uk = body_support_cabin_boom.energy(q0, qd0, g, p)
     T += Tk
     U += Uk
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 12))
-    c_o = np.empty(3)
-    body_support_cabin_boom.port_base(q0, qd0, g, p, pos_o, vel_o, J_o, c_o)
-    out[0:3] = pos_o
-    out[3:6] = vel_o
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 12))
-    c_o = np.empty(3)
-    body_support_cabin_boom.port_base(q0, qd0, g, p, pos_o, vel_o, J_o, c_o)
-    out[6:9] = pos_o
-    out[9:12] = vel_o
+    pos_o0 = work[6:9]
+    vel_o0 = work[9:12]
+    J_o0 = work[12:48].reshape((3, 12))
+    c_o0 = work[48:51]
+    body_support_cabin_boom.port_base(q0, qd0, g, p, pos_o0, vel_o0, J_o0, c_o0)
+    out[0:3] = pos_o0
+    out[3:6] = vel_o0
+    pos_o1 = work[51:54]
+    vel_o1 = work[54:57]
+    J_o1 = work[57:93].reshape((3, 12))
+    c_o1 = work[93:96]
+    body_support_cabin_boom.port_base(q0, qd0, g, p, pos_o1, vel_o1, J_o1, c_o1)
+    out[6:9] = pos_o1
+    out[9:12] = vel_o1
     out[24:27] = 0.0
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 12))
-    c_o = np.empty(3)
-    body_support_cabin_boom.port_boom(q0, qd0, g, p, pos_o, vel_o, J_o, c_o)
-    out[12:15] = pos_o
-    out[15:18] = vel_o
-    pos_o = np.empty(3)
-    vel_o = np.empty(3)
-    J_o = np.empty((3, 12))
-    c_o = np.empty(3)
-    body_support_cabin_boom.port_boom(q0, qd0, g, p, pos_o, vel_o, J_o, c_o)
-    out[18:21] = pos_o
-    out[21:24] = vel_o
+    pos_o2 = work[96:99]
+    vel_o2 = work[99:102]
+    J_o2 = work[102:138].reshape((3, 12))
+    c_o2 = work[138:141]
+    body_support_cabin_boom.port_boom(q0, qd0, g, p, pos_o2, vel_o2, J_o2, c_o2)
+    out[12:15] = pos_o2
+    out[15:18] = vel_o2
+    pos_o3 = work[141:144]
+    vel_o3 = work[144:147]
+    J_o3 = work[147:183].reshape((3, 12))
+    c_o3 = work[183:186]
+    body_support_cabin_boom.port_boom(q0, qd0, g, p, pos_o3, vel_o3, J_o3, c_o3)
+    out[18:21] = pos_o3
+    out[21:24] = vel_o3
     out[27:30] = 0.0
     out[30] = T
     out[31] = U
 
 
 @njit(cache=True)
-def observe_series(t, y, p, ideal, out):
-    """Writes out[k, :32] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, 24)."""
+def observe(t, y, p, ideal, out):
+    """Writes out[32] = OBSERVABLES at (t, y), the interface forces included."""
+    observe_row(t, y, p, ideal, True, out, np.empty(24), np.zeros(0), np.empty(OBSERVE_SCRATCH))
+
+
+@njit(cache=True)
+def observe_series(t, y, p, ideal, forces, out):
+    """Writes out[k, :32] = OBSERVABLES at (t[k], y[k]) for every row k of t (m,), y (m, 24);
+    forces as in observe_row."""
+    dy = np.empty(24)
+    lam = np.zeros(0)
+    work = np.empty(OBSERVE_SCRATCH)
     for k in range(t.shape[0]):
-        observe(t[k], y[k], p, ideal, out[k])
+        observe_row(t[k], y[k], p, ideal, forces, out[k], dy, lam, work)
