@@ -490,8 +490,10 @@ def render(
         "",
         "## Where the L2 norms mean nothing: chaotic reference runs",
         "",
-        f"For every Omega, RS was solved a second time with phi(0) moved by {s.perturbation:g}, and the"
-        " distance d(t) of the two state vectors (Eq. B.2) followed (`analysis/chaos.py`). G = max d / d(0);"
+        f"For every Omega, RS was solved together with a twin whose phi(0) is moved by {s.perturbation:g},"
+        " as one ODE of twice the size, so that both see the same steps and d(t) measures the crane, not"
+        " the solver; the distance d(t) of the two state vectors (Eq. B.2) was followed"
+        " (`analysis/chaos.py`). G = max d / d(0);"
         " lambda_T = ln(d(t_b)/d(0))/t_b up to saturation; the floor is E_s^WS between the two reference"
         " runs, the smallest state error any comparison with RS can resolve. Chaotic: G >= 1e6 (shaded red"
         " in the figures, open circles on the curves); sensitive: G >= 1e3 (orange).",

@@ -17,6 +17,11 @@ import numpy as np
 
 from hybridlab.analysis.sweep import RunSettings, RunStore, SweepConfig, hybrid_task, reference_task
 
+# A hybrid run whose payload came this close to the pole of its spherical coordinates (min |sin phi|,
+# paper-notes N10) is taken as being in a chaotic swing of its own. In the full sweep at rtol 1e-5 every
+# RS run below 0.2 is chaotic (six, all below 0.011) and every regular one stays above 0.62.
+NEAR_POLE = 0.05
+
 
 def sample(omegas: tuple[float, ...], n: int) -> list[float]:
     """n values of the grid, evenly spread over it (both ends included when n >= 2)."""
@@ -79,14 +84,16 @@ def compare(config: SweepConfig, checks: list[dict[str, Any]]) -> list[dict[str,
                 continue
             diffs = {k: abs(rec["norms"][k] - v) / max(abs(v), 1e-300) for k, v in tight.items()}
             worst = max(diffs, key=lambda k: diffs[k])
+            pole = float((rec.get("solver") or {}).get("min_abs_sin_phi", np.nan))
             rows.append({"Omega": omega, "system": system, "worst_norm": worst,
                          "worst_relative_difference": diffs[worst], "rs_chaotic": chaotic,
-                         "rtol": chk["rtol"], "atol": chk["atol"]})  # fmt: skip
+                         "min_abs_sin_phi": pole, "rtol": chk["rtol"], "atol": chk["atol"]})  # fmt: skip
     return rows
 
 
 def write(rows: list[dict[str, Any]], path: Path) -> Path:
-    keys = ["Omega", "system", "worst_norm", "worst_relative_difference", "rs_chaotic", "rtol", "atol"]
+    keys = ["Omega", "system", "worst_norm", "worst_relative_difference", "rs_chaotic", "min_abs_sin_phi",
+            "rtol", "atol"]  # fmt: skip
     with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
@@ -94,11 +101,26 @@ def write(rows: list[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+def kinds(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], ...]:
+    """The rows of `compare` as (regular, near the pole, RS chaotic): where the norms must hold to the
+    tolerance; where the hybrid's own payload swung to within NEAR_POLE of the pole; where RS is chaotic."""
+
+    def near_pole(r: dict[str, Any]) -> bool:
+        return bool(r.get("min_abs_sin_phi", np.nan) < NEAR_POLE)  # nan (an older sweep): not known
+
+    return (
+        [r for r in rows if not r["rs_chaotic"] and not near_pole(r)],
+        [r for r in rows if not r["rs_chaotic"] and near_pole(r)],
+        [r for r in rows if r["rs_chaotic"]],
+    )
+
+
 def report_section(rows: list[dict[str, Any]], settings: RunSettings, factor: float) -> str:
     """Markdown: the accuracy check, for the report."""
     if not rows:
         return ""
-    regular = [r for r in rows if not r["rs_chaotic"]]
+
+    regular, swung, _ = kinds(rows)
     lines = [
         "## Accuracy check",
         "",
@@ -107,21 +129,35 @@ def report_section(rows: list[dict[str, Any]], settings: RunSettings, factor: fl
         f"{factor:g} (rtol {settings.rtol / factor:g}, atol {settings.atol / factor:g}); the largest "
         "relative difference of any final norm of each system (`verification.csv`):",
         "",
-        "| Omega | system | worst norm | relative difference | RS chaotic |",
-        "| --- | --- | --- | --- | --- |",
+        "| Omega | system | worst norm | relative difference | RS chaotic | min abs(sin phi) of the system |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         lines.append(
             f"| {r['Omega']:g} | {r['system']} | {r['worst_norm']} | {r['worst_relative_difference']:.2e} |"
-            f" {'yes' if r['rs_chaotic'] else 'no'} |"
+            f" {'yes' if r['rs_chaotic'] else 'no'} | {r.get('min_abs_sin_phi', np.nan):.3g} |"
         )
     if regular:
         worst = max(regular, key=lambda r: r["worst_relative_difference"])
         d = worst["worst_relative_difference"]
         lines += [
             "",
-            f"Where RS is not chaotic the sweep's norms hold to {d:.1e} relative or better (worst: "
-            f"{worst['system']} {worst['worst_norm']} at Omega = {worst['Omega']:g}).",
+            f"Where RS is not chaotic and the system's payload stays away from the pole, the sweep's norms"
+            f" hold to {d:.1e} relative or better (worst: {worst['system']} {worst['worst_norm']} at"
+            f" Omega = {worst['Omega']:g}).",
+        ]
+    if swung:
+        lines += [
+            "",
+            "Where RS is regular but the hybrid's own payload swung to within |sin phi| < "
+            f"{NEAR_POLE:g} of the pole (paper-notes N10), the hybrid is in a chaotic swing of its own, as RS"
+            " is in its chaotic windows, and its norms are not reproducible either: "
+            + "; ".join(
+                f"{r['system']} at Omega = {r['Omega']:g} (|sin phi| >= {r['min_abs_sin_phi']:.2g},"
+                f" {r['worst_norm']} {r['worst_relative_difference']:.1e} apart)"
+                for r in swung
+            )
+            + ".",
         ]
     if len(regular) < len(rows):
         lines += ["Where RS is chaotic, no tolerance reproduces the norms: those rows say how far apart two"

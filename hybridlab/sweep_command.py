@@ -187,7 +187,7 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 def _verify(config: SweepConfig, client: Any, n: int, factor: float) -> list[dict[str, Any]]:
     """`--verify N`: N sampled Omega solved again at tolerances / factor; verification.csv."""
-    from hybridlab.analysis.verify import compare, regular_omegas, sample, submit, write
+    from hybridlab.analysis.verify import compare, kinds, regular_omegas, sample, submit, write
 
     omegas = sample(regular_omegas(config), n)
     if not omegas:
@@ -195,12 +195,17 @@ def _verify(config: SweepConfig, client: Any, n: int, factor: float) -> list[dic
     start = time.perf_counter()
     checks = compare(config, submit(client, config, omegas, factor))
     path = write(checks, config.out / "verification.csv")
-    regular = [r["worst_relative_difference"] for r in checks if not r["rs_chaotic"]]
-    worst = f"{max(regular):.1e}" if regular else "n/a"
+    regular, swung, _ = kinds(checks)
+    worst = f"{max(r['worst_relative_difference'] for r in regular):.1e}" if regular else "n/a"
+    pole = "".join(
+        f"; {r['system']} at Omega = {r['Omega']:g}, its payload near the pole:"
+        f" {r['worst_relative_difference']:.1e}"
+        for r in swung
+    )
     print(
         f"accuracy check: {len(omegas)} values of Omega at rtol / {factor:g}"
         f" in {time.perf_counter() - start:.1f} s;"
-        f" worst relative norm difference where RS is not chaotic: {worst} ({path})",
+        f" worst relative norm difference where RS is not chaotic: {worst}{pole} ({path})",
         flush=True,
     )
     return checks

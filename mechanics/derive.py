@@ -354,7 +354,9 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     obs_row += body_views
     obs_row.append("    T = 0.0\n    U = 0.0")
     for k, g in enumerate(groups):
-        obs_row.append(f"    Tk, Uk = body_{body_name(g)}.energy(q{k}, qd{k}, g, p)\n    T += Tk\n    U += Uk")
+        obs_row.append(
+            f"    Tk, Uk = body_{body_name(g)}.energy(q{k}, qd{k}, g, p)\n    T += Tk\n    U += Uk"
+        )
     cut_index = {c.joint: i for i, c in enumerate(split.cuts)}
     for jn, joint in enumerate(JOINTS):
         for sn, member in enumerate((MEMBERS[jn], MEMBERS[jn + 1])):
@@ -362,7 +364,9 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
             base = (2 * jn + sn) * 6
             obs_row.append(code)
             tag = f"o{2 * jn + sn}"
-            obs_row.append(f"    out[{base}:{base + 3}] = pos_{tag}\n    out[{base + 3}:{base + 6}] = vel_{tag}")
+            obs_row.append(
+                f"    out[{base}:{base + 3}] = pos_{tag}\n    out[{base + 3}:{base + 6}] = vel_{tag}"
+            )
         fb = 24 + 3 * jn
         if joint in cut_index:
             obs_row.append(f"    out[{fb}:{fb + 3}] = lam[{3 * cut_index[joint]}:{3 * cut_index[joint] + 3}]")

@@ -209,3 +209,22 @@ def test_the_accuracy_check_solves_sampled_omega_again_at_tighter_tolerances(tmp
         assert "## Accuracy check" in (out / "report.md").read_text()
         assert "accuracy check: 2 values of Omega at rtol / 100" in r.stdout
     assert worst["1e-8"] < 1e-5 < worst["1e-4"], worst
+
+
+def test_the_accuracy_check_tells_a_hybrid_near_the_pole_from_a_solver_error() -> None:
+    """A sample where RS is regular but the hybrid's payload swung to the pole (HS3 at Omega = 5.1 in the
+    full sweep: |sin phi| 0.007, a norm 34 % apart) is reported apart, not as the sweep's accuracy."""
+    from hybridlab.analysis.verify import NEAR_POLE, kinds, report_section
+
+    def row(system: str, omega: float, diff: float, pole: float, chaotic: bool = False) -> dict[str, Any]:
+        return {"Omega": omega, "system": system, "worst_norm": "E_s^WS", "worst_relative_difference": diff,
+                "rs_chaotic": chaotic, "min_abs_sin_phi": pole, "rtol": 1e-7, "atol": 1e-9}  # fmt: skip
+
+    rows = [row("HS1", 5.1, 1.3e-6, 0.08), row("HS3", 5.1, 0.34, 0.007), row("HS1", 5.0, 0.9, 0.002, True)]
+    regular, swung, chaotic = kinds(rows)
+    assert [r["system"] for r in regular] == ["HS1"] and regular[0]["Omega"] == 5.1
+    assert [r["system"] for r in swung] == ["HS3"] and len(chaotic) == 1 and 0.007 < NEAR_POLE < 0.08
+    text = report_section(rows, RunSettings(rtol=1e-5, atol=1e-7), 100.0)
+    assert "hold to 1.3e-06 relative or better" in text
+    assert "HS3 at Omega = 5.1 (|sin phi| >= 0.007, E_s^WS 3.4e-01 apart)" in text
+    assert "Where RS is chaotic, no tolerance reproduces the norms" in text
