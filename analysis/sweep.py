@@ -124,8 +124,10 @@ class RunSettings:
 
     amplitude: float = 0.1
     duration: float = 1000.0
-    rtol: float = 1e-8
-    atol: float = 1e-10
+    # The norms at rtol 1e-5 hold to 1e-4 of rtol 1e-7 where the runs are not chaotic (the full grid's
+    # accuracy check, docs/sweep/report.md), and the full grid takes under 10 minutes on 2 cores.
+    rtol: float = 1e-5
+    atol: float = 1e-7
     dt_out: float = 0.01
     perturbation: float = 1e-9
     spectrum_duration: float = 1000.0

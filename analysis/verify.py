@@ -120,7 +120,7 @@ def report_section(rows: list[dict[str, Any]], settings: RunSettings, factor: fl
     if not rows:
         return ""
 
-    regular, swung, _ = kinds(rows)
+    regular, swung, chaotic = kinds(rows)
     lines = [
         "## Accuracy check",
         "",
@@ -159,7 +159,7 @@ def report_section(rows: list[dict[str, Any]], settings: RunSettings, factor: fl
             )
             + ".",
         ]
-    if len(regular) < len(rows):
+    if chaotic:
         lines += ["Where RS is chaotic, no tolerance reproduces the norms: those rows say how far apart two"
                   " accurate solves end, not an error of the sweep."]  # fmt: skip
     return "\n".join(lines) + "\n"

@@ -58,9 +58,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"hybridlab: error: {message}\n")
 
 
-def _solver_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--rtol", type=_positive("--rtol"), default=1e-8, help="relative tolerance (1e-8)")
-    p.add_argument("--atol", type=_positive("--atol"), default=1e-10, help="absolute tolerance (1e-10)")
+def _solver_args(p: argparse.ArgumentParser, rtol: float = 1e-8, atol: float = 1e-10) -> None:
+    p.add_argument("--rtol", type=_positive("--rtol"), default=rtol, help=f"relative tolerance ({rtol:g})")
+    p.add_argument("--atol", type=_positive("--atol"), default=atol, help=f"absolute tolerance ({atol:g})")
     p.add_argument("--dt-out", type=_positive("--dt-out"), default=0.01, help="output step (0.01)")
     p.add_argument(
         "--stages",
@@ -118,7 +118,9 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument(
         "--verify-factor", type=_positive("--verify-factor"), default=100.0, help="tolerances / this (100)"
     )
-    _solver_args(w)
+    # the sweep's own default: its norms hold to 1e-4 of rtol 1e-7 (--verify), and the full grid takes
+    # under 10 minutes on 2 cores (README); analysis.sweep.RunSettings has the same
+    _solver_args(w, rtol=1e-5, atol=1e-7)
 
     r = sub.add_parser("run", help="the distributed emulator: every lab role its own zenoh process")
     r.add_argument("--system", default="HS1", help="RS, HS1, HS2, HS3, or linear (default HS1)")

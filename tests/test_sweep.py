@@ -228,3 +228,4 @@ def test_the_accuracy_check_tells_a_hybrid_near_the_pole_from_a_solver_error() -
     assert "hold to 1.3e-06 relative or better" in text
     assert "HS3 at Omega = 5.1 (|sin phi| >= 0.007, E_s^WS 3.4e-01 apart)" in text
     assert "Where RS is chaotic, no tolerance reproduces the norms" in text
+    assert "Where RS is chaotic" not in report_section(rows[:2], RunSettings(), 100.0)
