@@ -1355,13 +1355,12 @@ def solve_radau(
         raise ValueError("`first_step` must be positive and not exceed the interval.")
     par = np.zeros(0) if params is None else np.ascontiguousarray(params, dtype=float).ravel()
     fd_arr = _as_fd_scale(fd_scale, n)
-    if not (isinstance(min_jac_age, int | np.integer) and min_jac_age >= 0):
-        raise ValueError("`min_jac_age` must be a non-negative integer.")
+    for name, value in (("min_jac_age", min_jac_age), ("newton_hold", newton_hold)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+            raise ValueError(f"`{name}` = {value!r}: expected a non-negative integer.")
     _check_second_order(fun, t0, y0_arr, par, second_order)
     if isinstance(stages, bool) or not isinstance(stages, int | np.integer) or stages not in _METHODS:
         raise ValueError(f"`stages` = {stages!r}: expected 3 or 5.")
-    if isinstance(newton_hold, bool) or not isinstance(newton_hold, int | np.integer) or newton_hold < 0:
-        raise ValueError(f"`newton_hold` = {newton_hold!r}: expected a non-negative integer.")
     if t0 == t_bound:  # nothing to integrate: every t_eval point equals t0
         return RadauResult(
             t=t_ev.copy(),

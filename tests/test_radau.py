@@ -347,6 +347,10 @@ def test_newton_hold_cuts_the_newton_failures_and_keeps_the_answer(vdp_reference
     assert runs[20].nlu < runs[0].nlu
     with pytest.raises(ValueError, match=r"`newton_hold` = -1: expected a non-negative integer"):
         solve_radau(vdp_fun, (0.0, 1.0), np.array([2.0, 0.0]), t_eval[:1], newton_hold=-1)
+    for bad in ({"min_jac_age": True}, {"min_jac_age": 2.5}, {"newton_hold": False}):
+        ((name, value),) = bad.items()
+        with pytest.raises(ValueError, match=rf"`{name}` = {value!r}: expected a non-negative integer"):
+            solve_radau(vdp_fun, (0.0, 1.0), np.array([2.0, 0.0]), t_eval[:1], **bad)
 
 
 def test_scaled_increments_and_second_order_keep_the_answer_and_cut_the_cost() -> None:
