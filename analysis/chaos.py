@@ -42,7 +42,13 @@ from typing import Literal
 import numpy as np
 from numba import njit
 
-from hybridlab.analysis.monolithic import Solution, SolverOptions, integrate, state_vector
+from hybridlab.analysis.monolithic import (
+    Solution,
+    SolverOptions,
+    integrate,
+    output_times,
+    state_vector,
+)
 from hybridlab.analysis.norms import whole_system
 from hybridlab.analysis.radau import FUN_SIGNATURE
 from hybridlab.analysis.systems import load_system
@@ -102,9 +108,9 @@ def separation_measures(t: np.ndarray, a: np.ndarray, b: np.ndarray, perturbatio
 
 @njit(FUN_SIGNATURE, cache=True)
 def rhs_pair(t, y, p, out):  # type: ignore[no-untyped-def]
-    """RS and its twin RS' as one ODE, fun(t, y, p, out) with y = [q, q', qd, qd'] (4 x 12, Eq. B.1 order
-    of system_RS.COORDINATES), so that the first 24 rows are positions whose rates are the next 24 (the
-    solver's second-order reduction, radau.solve_radau's ``second_order = 24``)."""
+    """RS and its twin RS' as one ODE, fun(t, y, p, out) with y = [q, q', qd, qd'] (4 x 12, each in the
+    order of system_RS.COORDINATES), so that the first 24 rows are positions whose rates are the next 24
+    (the solver's second-order reduction, radau.solve_radau's ``second_order = 24``)."""
     n = _NQ
     a = np.empty(2 * n)
     b = np.empty(2 * n)
@@ -157,10 +163,7 @@ def reference_with_twin(
     y0_twin[sys_.coordinates.index(PERTURBED_COORDINATE)] += perturbation
     n = _NQ
     y0_pair = np.concatenate([y0[:n], y0_twin[:n], y0[n:], y0_twin[n:]])
-    n_out = round(duration / options.dt_out)
-    t = np.linspace(0.0, n_out * options.dt_out, n_out + 1)
-    if t[-1] < duration - 1e-12:
-        t = np.append(t, duration)
+    t = output_times(duration, options.dt_out)
     start = time.perf_counter()
     y_pair, stats = integrate(rhs_pair, p, y0_pair, t, options, nq=2 * n, name="RS with its twin")
     wall = time.perf_counter() - start

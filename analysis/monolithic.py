@@ -119,6 +119,13 @@ def state_vector(system: System, params: CraneParameters, y: np.ndarray) -> np.n
     return a
 
 
+def output_times(duration: float, dt_out: float) -> np.ndarray:
+    """The output (and norm quadrature) times 0, dt_out, 2 dt_out, ..., with `duration` last."""
+    n_out = round(duration / dt_out)
+    t = np.linspace(0.0, n_out * dt_out, n_out + 1)
+    return np.append(t, duration) if t[-1] < duration - 1e-12 else t
+
+
 def simulate(
     system: str,
     params: CraneParameters | None = None,
@@ -142,10 +149,7 @@ def simulate(
     sys_ = load_system(system)
     p = sys_.parameter_vector(params)
     y_start = sys_.initial_state(params) if y0 is None else np.asarray(y0, dtype=float)
-    n_out = round(duration / options.dt_out)
-    t_eval = np.linspace(0.0, n_out * options.dt_out, n_out + 1)
-    if t_eval[-1] < duration - 1e-12:
-        t_eval = np.append(t_eval, duration)
+    t_eval = output_times(duration, options.dt_out)
     fun = sys_.module.rhs_ideal if ideal else sys_.module.rhs
     start = time.perf_counter()
     y, stats = integrate(fun, p, y_start, t_eval, options, nq=sys_.nq, name=system)
