@@ -61,6 +61,11 @@ SENSITIVE_GROWTH = 1e3
 CHAOTIC_GROWTH = 1e6
 SATURATION = 0.01  # fraction of the rms size of a_s at which d(t) counts as saturated
 PERTURBED_COORDINATE = "phi"
+# A run whose payload came this close to the pole of its spherical coordinates (min |sin phi|, paper-notes
+# N10) is taken as being in a chaotic swing of its own: in the full sweep at rtol 1e-5 every RS run below
+# 0.2 is chaotic (six, all below 0.011), and every regular one stays above 0.62. The sweep has no twin for
+# the hybrid runs, so for them this is the flag.
+NEAR_POLE = 0.05
 _NQ = _rs.NQ  # RS: 12 coordinates, and its state (q, qd) has no actuator part
 assert _rs.N_STATE == 2 * _NQ
 
@@ -83,6 +88,11 @@ class Sensitivity:
 
     def as_dict(self) -> dict[str, float | str]:
         return asdict(self)
+
+
+def near_pole(min_abs_sin_phi: float | None) -> bool:
+    """Whether a run's min |sin phi| is below NEAR_POLE (None or nan, not recorded: False)."""
+    return min_abs_sin_phi is not None and bool(min_abs_sin_phi < NEAR_POLE)
 
 
 def classify(growth: float) -> Regime:

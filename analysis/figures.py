@@ -3,7 +3,8 @@
 Figs. 8-15: one error norm of Eqs. (163)-(165) against Omega for HS1-HS3, at the interface the paper uses
 (the cabin base; HS2's boom pivot, paper-notes N8), with HS3's second interface dashed where it applies.
 The y axis is logarithmic (the norms span four decades). Omega where the reference itself is chaotic
-(`hybridlab.analysis.chaos`) are shaded red, "sensitive" ones orange, and the paper's bounds of Sec. 4.2
+(`hybridlab.analysis.chaos`) are shaded red, "sensitive" ones orange; a hybrid run whose own payload swung
+to the pole (chaos.NEAR_POLE) is marked x on its curve; and the paper's bounds of Sec. 4.2
 (HS1 0.4, HS3 0.7; HS2's 0.04 on Fig. 8) are dotted lines in the system's colour.
 
 Fig. 16: the spectrum of the unforced free vibration (Sec. 4.3) of all four systems, with an inset around
@@ -18,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridlab.analysis.chaos import near_pole
 from hybridlab.analysis.sweep import RunStore, SweepConfig
 
 COLORS = {"RS": "black", "HS1": "tab:blue", "HS2": "tab:orange", "HS3": "tab:green"}
@@ -84,6 +86,7 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
     omegas = sorted({r["Omega"] for r in rows})
     regimes = _regimes(rows)
     _shade(ax, regimes, omegas)
+    swung = False
     for system in ("HS1", "HS2", "HS3"):
         w, v = _series(rows, system, column)
         if not np.isfinite(v).any():
@@ -92,6 +95,11 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
         flagged = np.array([regimes.get(x) == "chaotic" for x in w])
         if flagged.any():
             ax.plot(w[flagged], v[flagged], "o", mfc="none", color=COLORS[system], ms=4)
+        _, pole = _series(rows, system, "min_abs_sin_phi")
+        own = np.array([near_pole(x) for x in pole]) & ~flagged
+        if own.any():
+            ax.plot(w[own], v[own], "x", color=COLORS[system], ms=5)
+            swung = True
         if system == "HS3" and not column.endswith("^WS"):
             w2, v2 = _series(rows, system, f"{column}[boom]")
             if np.isfinite(v2).any():
@@ -108,6 +116,8 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
         ax.plot([], [], "s", color="tab:red", alpha=0.4, label="RS chaotic")
     if any(reg == "sensitive" for reg in regimes.values()):
         ax.plot([], [], "s", color="tab:orange", alpha=0.3, label="RS sensitive")
+    if swung:
+        ax.plot([], [], "x", color="grey", label="hybrid payload at the pole")
     ax.legend(fontsize=8, loc="best")
     ax.grid(True, which="major", alpha=0.3)
     return fig

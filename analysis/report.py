@@ -436,6 +436,31 @@ def _chaos_table(rows: Rows) -> list[str]:
     return lines
 
 
+def _own_pole_lines(rows: Rows) -> list[str]:
+    """The hybrid runs whose own payload swung to the pole where RS is not chaotic (chaos.NEAR_POLE)."""
+    from hybridlab.analysis.chaos import NEAR_POLE, near_pole
+
+    hits: dict[str, list[float]] = {}
+    for r in rows:
+        if r.get("rs_regime") != "chaotic" and near_pole(r.get("min_abs_sin_phi")):
+            hits.setdefault(r["system"], []).append(r["Omega"])
+    if not hits:
+        return []
+    rs = {r["Omega"]: r for r in rows if near_pole(r.get("rs_min_abs_sin_phi"))}
+    n_chaotic = sum(r.get("rs_regime") == "chaotic" for r in rs.values())
+    runs = "; ".join(
+        f"{s} at Omega = {', '.join(f'{w:g}' for w in sorted(ws))}" for s, ws in sorted(hits.items())
+    )
+    return [
+        "",
+        f"Where RS is not chaotic, {sum(map(len, hits.values()))} hybrid runs swung their own payload to"
+        f" within |sin phi| < {NEAR_POLE:g} of the pole (paper-notes N10; marked x in the figures): {runs}."
+        f" In this sweep {n_chaotic} of the {len(rs)} RS runs that came as close are chaotic. The hybrid's"
+        " error drove it into that kind of swing, so these norms are large for that reason and are not"
+        " reproducible either (the accuracy check shows it where it samples such a run).",
+    ]
+
+
 def render(
     rows: Rows,
     config: SweepConfig,
@@ -501,6 +526,7 @@ def render(
         f"{n_chaos} chaotic and {n_sens} sensitive Omega of {len(omegas)}:",
         "",
         *_chaos_table(rows),
+        *_own_pole_lines(rows),
         "",
         "Each claim below says what happens to it without the chaotic Omega. Claims whose verdict changes"
         " without them: "

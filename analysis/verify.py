@@ -15,12 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from hybridlab.analysis.chaos import NEAR_POLE, near_pole
 from hybridlab.analysis.sweep import RunSettings, RunStore, SweepConfig, hybrid_task, reference_task
-
-# A hybrid run whose payload came this close to the pole of its spherical coordinates (min |sin phi|,
-# paper-notes N10) is taken as being in a chaotic swing of its own. In the full sweep at rtol 1e-5 every
-# RS run below 0.2 is chaotic (six, all below 0.011) and every regular one stays above 0.62.
-NEAR_POLE = 0.05
 
 
 def sample(omegas: tuple[float, ...], n: int) -> list[float]:
@@ -104,13 +100,9 @@ def write(rows: list[dict[str, Any]], path: Path) -> Path:
 def kinds(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], ...]:
     """The rows of `compare` as (regular, near the pole, RS chaotic): where the norms must hold to the
     tolerance; where the hybrid's own payload swung to within NEAR_POLE of the pole; where RS is chaotic."""
-
-    def near_pole(r: dict[str, Any]) -> bool:
-        return bool(r.get("min_abs_sin_phi", np.nan) < NEAR_POLE)  # nan (an older sweep): not known
-
     return (
-        [r for r in rows if not r["rs_chaotic"] and not near_pole(r)],
-        [r for r in rows if not r["rs_chaotic"] and near_pole(r)],
+        [r for r in rows if not r["rs_chaotic"] and not near_pole(r.get("min_abs_sin_phi"))],
+        [r for r in rows if not r["rs_chaotic"] and near_pole(r.get("min_abs_sin_phi"))],
         [r for r in rows if r["rs_chaotic"]],
     )
 

@@ -229,3 +229,25 @@ def test_the_accuracy_check_tells_a_hybrid_near_the_pole_from_a_solver_error() -
     assert "HS3 at Omega = 5.1 (|sin phi| >= 0.007, E_s^WS 3.4e-01 apart)" in text
     assert "Where RS is chaotic, no tolerance reproduces the norms" in text
     assert "Where RS is chaotic" not in report_section(rows[:2], RunSettings(), 100.0)
+
+
+def test_hybrid_runs_at_the_pole_are_listed_and_marked_where_rs_is_regular() -> None:
+    """HS3 swings to the pole at Omega = 5.1 while RS is regular: the report lists it, Fig. 9 marks it
+    with an x; a run at the pole inside RS's chaotic window is left to the chaos shading."""
+    from hybridlab.analysis.figures import norm_figure
+    from hybridlab.analysis.report import _own_pole_lines
+
+    def row(system: str, omega: float, pole: float, rs_regime: str, rs_pole: float) -> dict[str, Any]:
+        return {"Omega": omega, "system": system, "E_s^WS": 0.5 if pole < 0.05 else 0.01,
+                "min_abs_sin_phi": pole, "rs_regime": rs_regime, "rs_min_abs_sin_phi": rs_pole}  # fmt: skip
+
+    rows = [row(s, w, 0.9, "regular", 0.9) for s in ("HS1", "HS2", "HS3") for w in (4.0, 4.5)]
+    rows += [row("HS1", 5.1, 0.9, "regular", 0.9), row("HS3", 5.1, 0.007, "regular", 0.9)]
+    rows += [row("HS3", 5.0, 0.003, "chaotic", 0.009), row("HS1", 5.0, 0.8, "chaotic", 0.009)]
+    text = " ".join(_own_pole_lines(rows))
+    assert "1 hybrid runs swung their own payload" in text and "HS3 at Omega = 5.1." in text
+    assert "1 of the 1 RS runs that came as close are chaotic" in text
+    assert _own_pole_lines([r for r in rows if r["Omega"] != 5.1]) == []
+    fig = norm_figure(rows, 9, "E_s^WS", "The Whole System Error of the states")
+    crosses = [ln for ln in fig.axes[0].lines if ln.get_marker() == "x" and len(ln.get_xdata())]
+    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == [5.1]
