@@ -46,6 +46,7 @@ from hybridlab.analysis.monolithic import (
     Solution,
     SolverOptions,
     integrate,
+    observed_solution,
     output_times,
     state_vector,
 )
@@ -177,13 +178,10 @@ def reference_with_twin(
     start = time.perf_counter()
     y_pair, stats = integrate(rhs_pair, p, y0_pair, t, options, nq=2 * n, name="RS with its twin")
     wall = time.perf_counter() - start
-    y = _half(y_pair, 0)
     if not np.all(np.isfinite(y_pair)):
         raise RunError("RS with its twin: the state became non-finite")
-    stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
-    observed = np.empty((t.size, len(sys_.observables)))
-    sys_.module.observe_series(t, np.ascontiguousarray(y), p, False, True, observed)
-    rs = Solution(sys_, params, t, y, observed, False, wall, stats)
+    y = _half(y_pair, 0)
+    rs = observed_solution(sys_, params, p, t, y, ideal=False, forces=True, wall=wall, stats=stats)
     every = max(1, round(sample_dt / options.dt_out))
     a = state_vector(sys_, params, y[::every])
     b = state_vector(sys_, params, _half(y_pair[::every], 1))

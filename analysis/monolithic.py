@@ -154,13 +154,30 @@ def simulate(
     start = time.perf_counter()
     y, stats = integrate(fun, p, y_start, t_eval, options, nq=sys_.nq, name=system)
     wall = time.perf_counter() - start
+    return observed_solution(sys_, params, p, t_eval, y, ideal=ideal, forces=forces, wall=wall, stats=stats)
+
+
+def observed_solution(
+    sys_: System,
+    params: CraneParameters,
+    p: np.ndarray,
+    t: np.ndarray,
+    y: np.ndarray,
+    *,
+    ideal: bool,
+    forces: bool,
+    wall: float,
+    stats: dict[str, float],
+) -> Solution:
+    """The Solution of solver states y (m, N_STATE) at t (m,): checked finite (RunError), with the
+    payload's closest approach to the pole in `stats` and every observable (forces as in `simulate`)."""
     if not np.all(np.isfinite(y)):
-        raise RunError(f"{system}: the state became non-finite")
+        raise RunError(f"{sys_.name}: the state became non-finite")
     # How close the payload came to the pole of its spherical coordinates (paper-notes N10).
     stats["min_abs_sin_phi"] = float(np.min(np.abs(np.sin(y[:, sys_.coordinates.index("phi")]))))
-    observed = np.empty((t_eval.size, len(sys_.observables)))
-    sys_.module.observe_series(t_eval, np.ascontiguousarray(y), p, ideal, forces, observed)
-    return Solution(sys_, params, t_eval, y, observed, ideal, wall, stats)
+    observed = np.empty((t.size, len(sys_.observables)))
+    sys_.module.observe_series(t, np.ascontiguousarray(y), p, ideal, forces, observed)
+    return Solution(sys_, params, t, y, observed, ideal, wall, stats)
 
 
 def integrate(
