@@ -427,6 +427,12 @@ def _scaled_rms(x, scale):
     return np.sqrt(s / x.shape[0])
 
 
+@_jit_inline
+def _step_exponent(method):
+    """``1 / (s + 1)``, the step-size exponent of the s-stage method (error estimate of order s)."""
+    return 1.0 / (method[0].shape[0] + 1)
+
+
 @_jit
 def _predict_factor(h_abs, h_abs_old, error_norm, error_norm_old, use_old, expo):
     """Gustafsson's predictive step-size factor (scipy's ``predict_factor``); ``expo = 1 / (s + 1)``."""
@@ -909,7 +915,7 @@ def _attempt_step(
     """
     c, _, _, _, e, _, _, _, maxiter, _ = method
     s = c.shape[0]
-    expo = 1.0 / (s + 1)
+    expo = _step_exponent(method)
     y = vec[V_Y]
     y_new = vec[V_YNEW]
     z = stage[S_Z]
@@ -1022,7 +1028,7 @@ def _finish_step(
     counters[K_JAC_AGE] += 1
     recompute_jac = n_iter > 2 and rate > 1e-3 and counters[K_JAC_AGE] > min_jac_age
     pt = method[5]
-    factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old, 1.0 / (pt.shape[0] + 1))
+    factor = _predict_factor(h_try, h_abs_old, error_norm, error_norm_old, use_old, _step_exponent(method))
     factor = min(MAX_FACTOR, safety * factor)
     if counters[K_HOLD] > 0:  # the step that made Newton fail is not approached again at once
         factor = min(factor, 1.0)
@@ -1093,7 +1099,7 @@ def _radau_core(
     nr = n - m1
     s = method[0].shape[0]
     n_pairs = method[7].shape[0]
-    expo = 1.0 / (s + 1)
+    expo = _step_exponent(method)
     direction = 1.0 if t_bound > t0 else -1.0
     vec = np.empty((N_VEC, n))
     stage = np.empty((N_STAGE, s, n))
