@@ -360,10 +360,10 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     cut_index = {c.joint: i for i, c in enumerate(split.cuts)}
     for jn, joint in enumerate(JOINTS):
         for sn, member in enumerate((MEMBERS[jn], MEMBERS[jn + 1])):
-            k, code = port_call(joint, member, f"o{2 * jn + sn}", scratch)
+            tag = f"o{2 * jn + sn}"
+            k, code = port_call(joint, member, tag, scratch)
             base = (2 * jn + sn) * 6
             obs_row.append(code)
-            tag = f"o{2 * jn + sn}"
             obs_row.append(
                 f"    out[{base}:{base + 3}] = pos_{tag}\n    out[{base + 3}:{base + 6}] = vel_{tag}"
             )

@@ -196,7 +196,8 @@ class LinearEquations:
         for k in range(t.shape[0]):
             self.observe(float(t[k]), y[k], p, ideal, out[k])
         if not forces:
-            out[:, 12:15] = np.nan
+            first = self.OBSERVABLES.index(f"{JOINT}.F_x")
+            out[:, first : first + 3] = np.nan
 
 
 @dataclass(frozen=True)
