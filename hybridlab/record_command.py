@@ -105,7 +105,7 @@ def replay_command(args: argparse.Namespace) -> int:
         print(report.line() + salvaged)
         return 0 if report.matches else EXIT_MISMATCH
     from hybridlab.recorder.replay import trajectory_from_recording
-    from hybridlab.run_command import summary
+    from hybridlab.run_command import recorded_step_times, summary
 
     traj = trajectory_from_recording(rec)
     config = traj.config
@@ -115,7 +115,7 @@ def replay_command(args: argparse.Namespace) -> int:
         f"config hash {config.hash()}",
         flush=True,
     )
-    print(summary(config, traj))
+    print(summary(config, traj, step_times=recorded_step_times(rec, config)))
     return 0
 
 

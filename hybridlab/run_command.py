@@ -20,6 +20,8 @@ from hybridlab.nodes.config import RunConfig, new_run_id
 if TYPE_CHECKING:
     from hybridlab.analysis.criteria import JointSignals
     from hybridlab.analysis.monolithic import Solution
+    from hybridlab.analysis.step_times import StepTimes
+    from hybridlab.recorder.reader import Recording
 
 EXIT_ABORTED = 3
 
@@ -235,20 +237,47 @@ def run_command(args: argparse.Namespace) -> int:
         live.close()
     traj = res.trajectory
     mcap = res.run_dir / "run.mcap"
-    print(summary(config, traj, _recorded_signals(mcap)))
+    rec = _recording(mcap)
+    signals, steps = (None, None) if rec is None else (_step_signals(rec), recorded_step_times(rec, config))
+    print(summary(config, traj, signals, steps))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))
     return 0
 
 
-def _recorded_signals(mcap: Path) -> JointSignals | None:
-    """The per-step command and achieved poses of a run's recording (None without one)."""
+def _recording(mcap: Path) -> Recording | None:
+    """A run's recording (None without one)."""
     if not mcap.exists():
         return None
     from hybridlab.recorder.reader import read_run
+
+    return read_run(mcap)
+
+
+def _step_signals(rec: Recording) -> JointSignals:
+    """The per-step command and achieved poses of a run's recording."""
     from hybridlab.recorder.replay import step_signals
 
-    return step_signals(read_run(mcap))
+    return step_signals(rec)
+
+
+def recorded_step_times(rec: Recording, config: RunConfig) -> StepTimes | None:
+    """The step-time distribution of a recorded run (`hybridlab.analysis.step_times`): the intervals
+    between the publish times of the first stage's message of consecutive steps (None if the run has no
+    lockstep signal or too few steps)."""
+    from hybridlab.analysis.step_times import StepTimes, step_intervals
+    from hybridlab.interface import keys
+    from hybridlab.nodes.plan import plan_of
+
+    signals = plan_of(config.system).signals
+    if not signals:
+        return None
+    first = signals[0]  # (sorted by producer stage: stage 0's output, published as each step starts)
+    recorded = rec.on(keys.signal(config.run_id, first.producer, first.consumer, first.kind))
+    intervals = step_intervals(
+        np.array([m.step for m in recorded]), np.array([m.publish_time for m in recorded])
+    )
+    return StepTimes.of(intervals) if intervals.size else None
 
 
 def _criteria_lines(
@@ -284,11 +313,17 @@ def _criteria_lines(
     return lines
 
 
-def summary(config: RunConfig, traj: object, signals: JointSignals | None = None) -> str:
+def summary(
+    config: RunConfig,
+    traj: object,
+    signals: JointSignals | None = None,
+    step_times: StepTimes | None = None,
+) -> str:
     """Steps, wall time, real-time factor, the paper's norms against monolithic RS, the emulator's
     difference to the monolithic solution of the same system, and the benchmark criteria J1-J5 and TI per
     actuator channel. `signals`: the per-step command and achieved poses of every cut joint (a recording's,
-    `hybridlab.recorder.replay.step_signals`); by default those a trajectory read from a recording carries."""
+    `hybridlab.recorder.replay.step_signals`); by default those a trajectory read from a recording carries.
+    `step_times`: the distribution of the wall time of a step (`recorded_step_times`), if known."""
     from hybridlab.analysis.monolithic import SolverOptions, simulate
     from hybridlab.analysis.norms import error_norms
     from hybridlab.nodes.trajectory import Trajectory
@@ -305,6 +340,8 @@ def summary(config: RunConfig, traj: object, signals: JointSignals | None = None
     ]
     if config.realtime:
         lines.append(f"overruns         {traj.overruns} of {config.steps} steps missed the wall clock")
+    if step_times is not None:
+        lines.append(f"step time        {step_times.line()}")
     if config.structure is not None:
         return "\n".join(lines + linear_summary(config, traj))
     mono = simulate(config.system, config.params, duration=config.duration, options=opts)
