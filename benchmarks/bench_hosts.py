@@ -320,7 +320,9 @@ def plot(rows: list[tuple[str, float, float]], path: Path) -> None:
         ax.plot([max(x, 0.02) for x in d], r, "o-", color=color, label=f"{topology}: measured")
         dd = [x for x in d if x > 0]
         if dd:
-            ax.plot(dd, [bound(topology, x) for x in dd], "--", color=color, label=f"{topology}: 1 / (3 trips)")
+            ax.plot(
+                dd, [bound(topology, x) for x in dd], "--", color=color, label=f"{topology}: 1 / (3 trips)"
+            )
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("one-way link delay [ms] (0 plotted at 0.02)")
