@@ -4,7 +4,7 @@ compute, encode and publish). Three ways to receive: a blocking recv(), polling 
 the CPU), or the work done in the subscriber's callback in zenoh's own thread with all three processes
 on one CPU (what the emulator's shell and launcher do).
 
-    python benchmarks/bench_ring.py            # W = 0, 30, 80 us; each way to receive
+    python benchmarks/bench_ring.py            # W = 0, 30, 80 us; each way to receive; TCP and Unix sockets
 
 (the same file is each ring process: `bench_ring.py INDEX STEPS ENDPOINTS WORK_US MODE`)
 """
@@ -12,6 +12,7 @@ on one CPU (what the emulator's shell and launcher do).
 import os
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 
@@ -22,18 +23,37 @@ from hybridlab.interface.transport import (
     free_tcp_endpoint,
     is_matching,
     low_latency_runtime_env,
+    unix_endpoint,
     zenoh_config,
 )
+from hybridlab.nodes.shell import NODE_SLICE_ENV, request_slice
 
 MODES = ("block", "spin", "callback")
 
 
-def ring_rate(steps: int, work_us: float = 0.0, spin: bool = False, mode: str = "") -> float:
+def ring_rate(
+    steps: int,
+    work_us: float = 0.0,
+    spin: bool = False,
+    mode: str = "",
+    link: str = "tcp",
+    slice_us: str = "off",
+) -> float:
     """Steps/s of a 3-process ring, one 100-byte message per hop, `work_us` of busy work per hop;
-    `mode` one of MODES (default: "spin" if `spin` else "block"); "callback" pins the ring to one CPU."""
+    `mode` one of MODES (default: "spin" if `spin` else "block"); "callback" pins the ring to one CPU;
+    `link` "tcp" (loopback) or "unix" (Unix sockets); `slice_us` the scheduler slice every ring process
+    asks for, as the emulator's nodes do (`hybridlab.nodes.shell.NODE_SLICE_ENV`; "off": the kernel's)."""
     mode = mode or ("spin" if spin else "block")
-    eps = ",".join(free_tcp_endpoint() for _ in range(3))
-    env = os.environ | low_latency_runtime_env()
+    with tempfile.TemporaryDirectory(prefix="ring-") as sockets:
+        if link == "unix":
+            eps = ",".join(unix_endpoint(sockets, str(i)) for i in range(3))
+        else:
+            eps = ",".join(free_tcp_endpoint() for _ in range(3))
+        return _ring(steps, work_us, mode, eps, slice_us)
+
+
+def _ring(steps: int, work_us: float, mode: str, eps: str, slice_us: str) -> float:
+    env = os.environ | low_latency_runtime_env() | {NODE_SLICE_ENV: slice_us}
     procs = [
         subprocess.Popen(
             [sys.executable, __file__, str(i), str(steps), eps, str(work_us), mode],
@@ -61,6 +81,7 @@ def member(me: int, steps: int, eps: list[str], work: float, mode: str) -> None:
     spin = mode == "spin"
     if mode == "callback":
         os.sched_setaffinity(0, {max(os.sched_getaffinity(0))})
+    request_slice(os.environ.get(NODE_SLICE_ENV, "off"))
     conf = zenoh_config(listen=[eps[me]], connect=[e for i, e in enumerate(eps) if i != me])
     with zenoh.open(conf) as s:
         pub = declare_publisher(s, f"bench/ring/{(me + 1) % n}")
@@ -117,8 +138,9 @@ if __name__ == "__main__":
     if len(sys.argv) < 2 or sys.argv[1] == "main":
         for work_us in (0, 30, 80):
             for mode in MODES:
-                rate = ring_rate(5000, work_us, mode=mode)
-                print(f"work={work_us}us {mode}: {rate:.0f} steps/s")
+                for link in ("tcp", "unix"):
+                    rate = ring_rate(5000, work_us, mode=mode, link=link)
+                    print(f"work={work_us}us {mode} {link}: {rate:.0f} steps/s", flush=True)
     else:
         member(
             int(sys.argv[1]),

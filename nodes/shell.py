@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import struct
 import sys
 import threading
 import time
@@ -98,6 +99,38 @@ def _pin_to(cpus: str) -> None:
         raise ConfigError(f"{NODE_CPUS_ENV}={cpus!r} is not a usable CPU list ({e})") from None
 
 
+#: The scheduler slice [us] a node asks for ("" or "off": the kernel's default). Linux's EEVDF scheduler
+#: (6.6 on; a slice of one's own from 6.12) runs a woken task first when its virtual deadline, its
+#: vruntime plus its slice, is the earliest: a node that computes ~100 us per step and then sleeps gets
+#: the CPU at once instead of waiting out the slice (~1.4 ms here) of whatever else runs there. It asks
+#: for no more CPU than its fair share, needs no privilege, and is inherited by zenoh's threads (set
+#: before zenoh.open). Where the kernel does not know it, the request is ignored.
+NODE_SLICE_ENV = "HYBRIDLAB_NODE_SLICE_US"
+DEFAULT_SLICE_US = 100
+_SCHED_ATTR = struct.Struct(
+    "IIQiIQQQII"
+)  # struct sched_attr (size, policy, flags, nice, priority, runtime, ...)
+_SYS_SCHED_SETATTR = {"x86_64": 314, "aarch64": 274}
+
+
+def request_slice(value: str) -> bool:
+    """Ask for a scheduler slice of `value` us for this thread and the threads it starts; True if granted."""
+    if value.strip().lower() in ("", "off"):
+        return False
+    try:
+        slice_ns = int(float(value) * 1000)
+    except ValueError:
+        raise ConfigError(f"{NODE_SLICE_ENV}={value!r} is not a number of microseconds") from None
+    number = _SYS_SCHED_SETATTR.get(os.uname().machine)
+    if number is None or sys.platform != "linux" or os.sched_getscheduler(0) != os.SCHED_OTHER:
+        return False
+    attr = _SCHED_ATTR.pack(
+        _SCHED_ATTR.size, os.SCHED_OTHER, 0, os.getpriority(os.PRIO_PROCESS, 0), 0, slice_ns, 0, 0, 0, 0
+    )
+    libc = ctypes.CDLL(None, use_errno=True)
+    return bool(libc.syscall(number, 0, ctypes.create_string_buffer(attr, len(attr)), 0) == 0)
+
+
 def log(role: str, text: str) -> None:
     print(f"[{role}] {text}", file=sys.stderr, flush=True)
 
@@ -108,6 +141,7 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
     watch = _Watch()
     expected_peers = set(node.plan.roles) | {"coordinator"}
     _pin_to(os.environ.get(NODE_CPUS_ENV, ""))
+    request_slice(os.environ.get(NODE_SLICE_ENV, str(DEFAULT_SLICE_US)))
     with zenoh.open(conf) as session:
         wake_key = keys.signal(run, "watchdog", role, "command")
         stepper = _Stepper(config, node, watch, wake_key)
