@@ -17,7 +17,8 @@ before passing it on, both ways (a TCP stream, so order is kept). Topologies:
 - router: every host a client of a `hybridlab router` on a host of its own, a trip is two links (2 d).
 
 A lockstep step is three one-way trips in series (command, achieved, measured force), so the rate
-cannot exceed 1 / (3 trip) plus what the nodes compute; the table gives that bound beside the rate.
+cannot exceed 1 / (3 trip); the table gives that bound beside the rate, and 1 / (T0 + 3 trip), T0 the
+step time measured at zero delay (the nodes' work and the local hops): what a lab can expect.
 HS1, no recorder, roles unpinned (each host has its own CPUs in a real lab).
 """
 
@@ -282,9 +283,17 @@ def measure(net: Net, topology: str, delay_ms: float, netem: bool, duration: flo
             if line.startswith(f"run {run_id}:") and "wall" in line:
                 wall = float(line.rsplit("wall", 1)[1].split()[0])
                 return config.steps / wall
-        raise RuntimeError(f"{topology} d = {delay_ms} ms: no result; coordinator said: {text[-400:]}")
+        said = "; ".join(f"{h}: {_last_line(work / f'{h}.log')}" for h in (*roles, "coordinator"))
+        raise RuntimeError(f"{topology} d = {delay_ms} ms: no result ({said})")
     finally:
         procs.end()
+
+
+def _last_line(path: Path) -> str:
+    if not path.exists():
+        return ""
+    lines = [ln for ln in path.read_text(errors="replace").splitlines() if ln.strip()]
+    return lines[-1] if lines else ""
 
 
 def _wait_line(p: subprocess.Popen[str], log: Path, word: str, timeout: float) -> None:
@@ -305,6 +314,13 @@ def bound(topology: str, delay_ms: float) -> float:
     return 1.0 / (3 * trip) if trip > 0 else float("inf")
 
 
+def model(topology: str, delay_ms: float, base: float) -> float:
+    """The rate [steps/s] if a step takes `base` s (its time at zero delay: the nodes' work and the
+    local hops) plus the three trips."""
+    trip = delay_ms * 1e-3 * (1 if topology == "peer" else 2)
+    return 1.0 / (base + 3 * trip) if base + trip > 0 else float("inf")
+
+
 def plot(rows: list[tuple[str, float, float]], path: Path) -> None:
     import matplotlib
 
@@ -323,6 +339,10 @@ def plot(rows: list[tuple[str, float, float]], path: Path) -> None:
             ax.plot(
                 dd, [bound(topology, x) for x in dd], "--", color=color, label=f"{topology}: 1 / (3 trips)"
             )
+        base = [1 / r for x, r in pts if x == 0]
+        if base and dd:
+            m = [model(topology, x, base[0]) for x in dd]
+            ax.plot(dd, m, ":", color=color, label=f"{topology}: 1 / (T0 + 3 trips)")
     ax.set_xscale("log")
     ax.set_yscale("log")
     ax.set_xlabel("one-way link delay [ms] (0 plotted at 0.02)")
@@ -362,17 +382,30 @@ def main() -> int:
         netem = has_netem(net)
         how = "tc netem" if netem else "a user-space delay line (this kernel has no netem)"
         print(f"HS1, {args.duration:g} s of dt = 1e-3 per run; link delay by {how}", flush=True)
-        print(f"{'topology':<8} {'delay [ms]':>10} {'steps/s':>9} {'bound':>9}", flush=True)
+        print(
+            f"{'topology':<8} {'delay [ms]':>10} {'steps/s':>9} {'3 trips':>9} {'T0+3 trips':>11}", flush=True
+        )
         with tempfile.TemporaryDirectory() as tmp:
             for topology in args.topologies.split(","):
+                points = [(d, netem) for d in delays]
                 if not netem:  # the links without the delay line: what the relay itself costs
-                    rate = measure(net, topology, 0.0, True, args.duration, Path(tmp))
-                    print(f"{topology:<8} {'direct':>10} {rate:>9,.0f} {'inf':>9}", flush=True)
-                for d in delays:
-                    rate = measure(net, topology, d, netem, args.duration, Path(tmp))
+                    points.insert(0, (-1.0, True))
+                base = 0.0  # the step time at zero delay [s]
+                for d, by_netem in points:
+                    name = "direct" if d < 0 else f"{d:g}"
+                    try:
+                        rate = measure(net, topology, max(d, 0.0), by_netem, args.duration, Path(tmp))
+                    except (RuntimeError, subprocess.TimeoutExpired) as e:
+                        print(f"{topology:<8} {name:>10} failed: {e}", flush=True)
+                        continue
+                    if d < 0:
+                        print(f"{topology:<8} {name:>10} {rate:>9,.0f}", flush=True)
+                        continue
+                    if d == 0:
+                        base = 1 / rate
                     rows.append((topology, d, rate))
-                    b = bound(topology, d)
-                    print(f"{topology:<8} {d:>10g} {rate:>9,.0f} {b:>9,.0f}", flush=True)
+                    b, m = bound(topology, d), model(topology, d, base)
+                    print(f"{topology:<8} {name:>10} {rate:>9,.0f} {b:>9,.0f} {m:>11,.0f}", flush=True)
     except (subprocess.CalledProcessError, RuntimeError, subprocess.TimeoutExpired) as e:
         detail = getattr(e, "stderr", None)
         print(f"bench_hosts: {e}" + (f": {detail.strip()}" if detail else ""), file=sys.stderr)
