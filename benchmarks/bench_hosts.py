@@ -278,11 +278,16 @@ def measure(net: Net, topology: str, delay_ms: float, netem: bool, duration: flo
             )
         coordinator = procs.procs[-1]
         coordinator.wait(timeout=120 + 40 * duration * (1 + delay_ms))
-        text = (work / "coordinator.log").read_text()
-        for line in text.splitlines():
-            if line.startswith(f"run {run_id}:") and "wall" in line:
-                wall = float(line.rsplit("wall", 1)[1].split()[0])
-                return config.steps / wall
+        # Each node's own wall time of its lockstep (its log's last line "done: N steps in X s"): the
+        # coordinator's verdict at the very end of a run through the router can come too late (the
+        # token of a node that finished may reach it before that node's Done).
+        walls = []
+        for host in roles:
+            last = _last_line(work / f"{host}.log")
+            if f"done: {config.steps} steps in " in last:
+                walls.append(float(last.split(" steps in ")[1].split()[0]))
+        if len(walls) == len(roles):
+            return config.steps / max(walls)
         said = "; ".join(f"{h}: {_last_line(work / f'{h}.log')}" for h in (*roles, "coordinator"))
         raise RuntimeError(f"{topology} d = {delay_ms} ms: no result ({said})")
     finally:
