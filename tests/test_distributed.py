@@ -159,6 +159,7 @@ def test_run_command_end_to_end_prints_the_summary_and_realtime_overruns(tmp_pat
         "steps            100",
         "real-time factor",
         "overruns",
+        "step time        p50 ",
         "emulator vs monolithic HS2",
         "E^HI_delta[boom]",
     ):
