@@ -156,7 +156,33 @@ def load_spectra(config: SweepConfig) -> dict[str, tuple[np.ndarray, np.ndarray]
     return out
 
 
-def _save(fig: Any, stem: Path) -> list[Path]:
+def burst_figure(t: np.ndarray, series: dict[str, np.ndarray], windows: Any) -> Any:
+    """The cable's stretch rate dR/dt [m/s] against t [s] for each solve in `series` ({label: (m,)}),
+    linear (top) and as log10 |dR/dt| (bottom), the monitor's growth `windows` (GrowthWindow) shaded
+    (paper-notes N18)."""
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for k, (label, v) in enumerate(series.items()):
+        style = {"color": "black", "lw": 1.6} if k == 0 else {"lw": 0.8, "alpha": 0.85}
+        top.plot(t, v, label=label, **style)
+        bottom.semilogy(t, np.maximum(np.abs(v), 1e-12), **style)
+    for w in windows:
+        if w.end >= t[0] and w.start <= t[-1]:
+            for ax in (top, bottom):
+                ax.axvspan(w.start, w.end, color="tab:red", alpha=0.12, lw=0)
+    top.set_ylabel("cable stretch rate dR/dt [m/s]")
+    bottom.set_ylabel("|dR/dt| [m/s]")
+    bottom.set_xlabel("t [s]")
+    top.set_title("HS1, Omega = 1.75: the cable's axial mode in its growth window (shaded)")
+    top.legend(fontsize=7, loc="upper right")
+    top.grid(alpha=0.3)
+    bottom.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig: Any, stem: Path) -> list[Path]:
+    """`fig` as <stem>.png and <stem>.svg, then closed; the two paths."""
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
     for p in paths:
         fig.savefig(p, dpi=130 if p.suffix == ".png" else None)
@@ -172,10 +198,10 @@ def write_figures(rows: list[dict[str, Any]], config: SweepConfig) -> dict[int, 
     if config.hybrids:
         for number, column, caption in NORM_FIGURES:
             slug = re.sub(r"[^A-Za-z0-9]+", "_", column)
-            out[number] = _save(
+            out[number] = save_figure(
                 norm_figure(rows, number, column, caption), folder / f"fig{number:02d}_{slug}"
             )
     spectra = load_spectra(config)
     if spectra:
-        out[16] = _save(spectrum_figure(spectra), folder / "fig16_frequency_response")
+        out[16] = save_figure(spectrum_figure(spectra), folder / "fig16_frequency_response")
     return out

@@ -6,11 +6,12 @@ and the interface forces of Eqs. (70), (112), (155)-(156) integrated together.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 
+from hybridlab.analysis.instability import GrowthWindow, InstabilityReport, monitor, monitor_states
 from hybridlab.analysis.systems import Side, System, load_system
 from hybridlab.errors import ConfigError, RunError
 from hybridlab.mechanics.parameters import CraneParameters
@@ -39,6 +40,8 @@ class SolverOptions:
     stages: of our Radau IIA (method "radau"): 5 (order 9, stage order 5; the default: on the crane
     it reaches a given accuracy with 5-10x fewer steps than 3) or 3 (order 5, scipy's method). scipy's
     Radau (method "scipy-radau", the benchmark's baseline) is always the 3-stage method.
+    resolve_growth: solve again, with a step limit, over every window where the instability monitor
+    finds a fast mode growing that the free steps do not follow (`resolve_growth`; paper-notes N18).
     """
 
     rtol: float = 1e-8
@@ -46,6 +49,7 @@ class SolverOptions:
     dt_out: float = 0.01  # output (and error-norm quadrature) step
     method: Method = "radau"
     stages: int = 5
+    resolve_growth: bool = False  # follow every fast growing mode with a step limit (resolve_growth)
 
     def __post_init__(self) -> None:
         problems = []
@@ -56,6 +60,10 @@ class SolverOptions:
         if self.method not in ("radau", "scipy-radau"):
             problems.append(f"method = {self.method!r} (expected 'radau' or 'scipy-radau')")
         problems += stages_problems(self.stages)
+        if not isinstance(self.resolve_growth, bool):
+            problems.append(f"resolve_growth = {self.resolve_growth!r} (expected True or False)")
+        elif self.resolve_growth and self.method != "radau":
+            problems.append("resolve_growth needs method 'radau' (a step limit over a window)")
         if problems:
             raise ConfigError(problems)
 
@@ -75,6 +83,7 @@ class Solution:
     ideal: bool
     wall_time: float
     stats: dict[str, float] = field(default_factory=dict)
+    growth: InstabilityReport | None = None  # the instability monitor's windows, if it ran
 
     def coordinate(self, name: str) -> np.ndarray:
         if name == "R":
@@ -154,7 +163,84 @@ def simulate(
     start = time.perf_counter()
     y, stats = integrate(fun, p, y_start, t_eval, options, nq=sys_.nq, name=system)
     wall = time.perf_counter() - start
-    return observed_solution(sys_, params, p, t_eval, y, ideal=ideal, forces=forces, wall=wall, stats=stats)
+    sol = observed_solution(sys_, params, p, t_eval, y, ideal=ideal, forces=forces, wall=wall, stats=stats)
+    return resolve_growth(sol, options, forces=forces) if options.resolve_growth else sol
+
+
+# A step limit of this fraction of a growing mode's period: the 5-stage method then follows the mode to
+# rtol (HS1, Omega = 1.75, t = 527.5: the burst's peak stretch rate within 1e-3 of period / 20's).
+RESOLVE_PERIOD_FRACTION = 0.1
+RESOLVE_LEAD = 0.05  # s: the step limit starts this long before a window (the mode's amplitude there)
+RESOLVE_PASSES = 4  # re-solves looking for windows the burst itself moved or made
+
+
+def resolve_growth(
+    sol: Solution,
+    options: SolverOptions,
+    *,
+    forces: bool = True,
+    period_fraction: float = RESOLVE_PERIOD_FRACTION,
+) -> Solution:
+    """`sol` solved again from the first growing window on with the step at most `period_fraction`
+    of the mode's period over every window (from RESOLVE_LEAD before it to its
+    recovery: the mode back at its starting amplitude), then free again; repeated while the new solution
+    has windows no limit covered, at most RESOLVE_PASSES times. `sol` may start at any t[0] (a slice of
+    a longer solve: the excitation is a function of t).
+
+    The result's `growth` is the monitor's report of the final solution; stats gain "growth_windows"
+    (windows found), "resolved_windows" (covered by a step limit) and "unresolved_windows" (neither
+    covered nor followed by the free steps: the solution there is not to be trusted).
+    """
+    sys_, p = sol.system, sol.system.parameter_vector(sol.params)
+    fun = sys_.module.rhs_ideal if sol.ideal else sys_.module.rhs
+    limits: list[tuple[float, float, float]] = []
+    t, y, stats, wall = sol.t, sol.y, dict(sol.stats), sol.wall_time
+    report = monitor(sol)
+    h_mean = float(t[-1] - t[0]) / max(stats.get("nsteps", 0), 1)  # the free solve's mean step
+
+    def pending(windows: tuple[GrowthWindow, ...]) -> list[GrowthWindow]:
+        """The windows neither a step limit covers nor the free steps follow."""
+        return [
+            w for w in windows
+            if not _covered(w, limits, period_fraction) and h_mean > period_fraction * 2 * np.pi / w.frequency
+        ]  # fmt: skip
+
+    for _ in range(RESOLVE_PASSES):
+        new = pending(report.windows)
+        if not new:
+            break
+        limits += [_limit(w, float(t[-1]), period_fraction) for w in new]
+        first = min(a for a, _, _ in limits)
+        i0 = max(int(np.searchsorted(t, first, side="right")) - 1, 0)
+        start = time.perf_counter()
+        y_tail, tail_stats = integrate(
+            fun, p, y[i0], t[i0:], options, nq=sys_.nq, name=sys_.name, max_step_windows=limits
+        )
+        wall += time.perf_counter() - start
+        y = np.concatenate([y[:i0], y_tail])
+        for k in ("nsteps", "nfev", "njev", "nlu"):
+            stats[k] = stats.get(k, 0) + tail_stats[k]
+        report = monitor_states(sys_, p, t, y, ideal=sol.ideal)
+    stats |= {
+        "growth_windows": len(report.windows),
+        "resolved_windows": sum(_covered(w, limits, period_fraction) for w in report.windows),
+        "unresolved_windows": len(pending(report.windows)),
+    }
+    out = observed_solution(sys_, sol.params, p, t, y, ideal=sol.ideal, forces=forces, wall=wall, stats=stats)
+    return replace(out, growth=report)
+
+
+def _limit(w: GrowthWindow, t_end: float, fraction: float) -> tuple[float, float, float]:
+    """(t_a, t_b, h) of the step limit over window `w`."""
+    end = w.recovery if w.recovery is not None else min(w.end + 1.0, t_end)
+    return (w.start - RESOLVE_LEAD, end, fraction * 2 * np.pi / w.frequency)
+
+
+def _covered(w: GrowthWindow, limits: list[tuple[float, float, float]], fraction: float) -> bool:
+    """Whether a step limit of at most `fraction` of w's period (to 50 %: the frequency drifts as the
+    trajectory does) spans the window."""
+    h_need = fraction * 2 * np.pi / w.frequency * 1.5
+    return any(a <= w.start and w.end <= b and h <= h_need for a, b, h in limits)
 
 
 def observed_solution(
@@ -189,8 +275,10 @@ def integrate(
     *,
     nq: int,
     name: str,
+    max_step_windows: list[tuple[float, float, float]] | None = None,
 ) -> tuple[np.ndarray, dict[str, float]]:
-    """Integrate ``y' = fun(t, y, p, out)`` from ``y_start`` at t = 0 to ``t_eval[-1]`` with `options`.
+    """Integrate ``y' = fun(t, y, p, out)`` from ``y_start`` at ``t_eval[0]`` to ``t_eval[-1]`` with
+    `options` (and radau.solve_radau's `max_step_windows`, method "radau" only).
 
     The one place that turns SolverOptions into a solver call (simulate, and chaos's paired reference).
     ``fun`` is a generated right-hand side of FUN_SIGNATURE (hybridlab.analysis.radau) whose first
@@ -207,7 +295,7 @@ def integrate(
         # for a while after a Newton failure.
         res = solve_radau(
             fun,
-            (0.0, float(t_eval[-1])),
+            (float(t_eval[0]), float(t_eval[-1])),
             y_start,
             t_eval,
             rtol=options.rtol,
@@ -218,6 +306,7 @@ def integrate(
             second_order=nq,
             stages=options.stages,
             newton_hold=NEWTON_HOLD,
+            max_step_windows=max_step_windows or (),
         )
         if res.status != 0:
             raise RunError(f"{name} solver stopped at t <= {t_eval[-1]}: {res.message}")
@@ -230,6 +319,8 @@ def integrate(
             "stages": options.stages,
         }
     else:
+        if max_step_windows:
+            raise ConfigError("max_step_windows needs method 'radau'")
         from scipy.integrate import Radau, solve_ivp
 
         counts = {"nsteps": 0, "nfev": 0}  # nfev: every call (scipy's own omits the finite differences)
@@ -250,7 +341,7 @@ def integrate(
 
         sol = solve_ivp(
             f,
-            (0.0, float(t_eval[-1])),
+            (float(t_eval[0]), float(t_eval[-1])),
             y_start,
             method=CountingRadau,
             t_eval=t_eval,

@@ -94,7 +94,9 @@ step identical to SciPy's.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numba
 import numpy as np
@@ -1304,6 +1306,67 @@ def _ensure_core_compiled() -> None:
     _radau_core.disable_compile()
 
 
+def _segments(
+    t0: float, t_bound: float, max_step: float, windows: Sequence[tuple[float, float, float]]
+) -> list[tuple[float, float, float]]:
+    """[(a, b, max step)] covering [t0, t_bound] in order: ``max_step`` outside the windows, the
+    smallest of ``max_step`` and the windows' ``h`` inside (overlapping windows merge)."""
+    edges = {t0, t_bound}
+    for w in windows:
+        if len(w) != 3:
+            raise ValueError("`max_step_windows`: expected (t_a, t_b, h) triples.")
+        a, b, h = (float(v) for v in w)
+        if not (np.isfinite(a) and np.isfinite(b) and a < b and h > 0):
+            raise ValueError(f"`max_step_windows`: ({a!r}, {b!r}, {h!r}) needs t_a < t_b and h > 0.")
+        if windows and not t_bound > t0:
+            raise ValueError("`max_step_windows` needs t_span[1] > t_span[0].")
+        edges |= {min(max(a, t0), t_bound), min(max(b, t0), t_bound)}
+    cuts = sorted(edges)
+    out: list[tuple[float, float, float]] = []
+    for a, b in pairwise(cuts):
+        h = max_step
+        for w in windows:
+            if float(w[0]) <= a and b <= float(w[1]):
+                h = min(h, float(w[2]))
+        if out and out[-1][2] == h:
+            out[-1] = (out[-1][0], b, h)
+        else:
+            out.append((a, b, h))
+    return out or [(t0, t_bound, max_step)]
+
+
+def _run_segments(run, segments, y0, t_ev, first_h, max_steps):  # type: ignore[no-untyped-def]
+    """The core over each segment in turn from the state reached, sampled at the t_eval points of the
+    segment (a segment's end is sampled too, for the next one's start); counters summed."""
+    n = y0.shape[0]
+    y_out = np.full((t_ev.shape[0], n), np.nan)
+    total = np.zeros(N_COUNTERS, dtype=np.int64)
+    y_a = y0
+    t_last = segments[0][0]
+    lo = 0
+    for k, (a, b, h_max) in enumerate(segments):
+        last = k == len(segments) - 1
+        hi = t_ev.shape[0] if last else int(np.searchsorted(t_ev, b, side="right"))
+        t_seg = t_ev[lo:hi]
+        extra = not last and (t_seg.shape[0] == 0 or t_seg[-1] != b)
+        if extra:
+            t_seg = np.append(t_seg, b)
+        t_seg = np.ascontiguousarray(t_seg)
+        steps = max_steps - int(total[K_NSTEPS])
+        t_last, y_seg, c = run(a, b, y_a, h_max, t_seg, first_h if k == 0 else 0.0, steps)
+        got = int(c[K_NOUT]) - (1 if extra and c[K_NOUT] == t_seg.shape[0] else 0)
+        y_out[lo : lo + got] = y_seg[:got]
+        for i in (K_NFEV, K_NJEV, K_NLU, K_NSTEPS, K_NREJ):
+            total[i] += c[i]
+        total[K_NOUT] += got
+        total[K_STATUS] = c[K_STATUS]
+        if c[K_STATUS] != STATUS_SUCCESS:
+            break
+        y_a = np.ascontiguousarray(y_seg[-1])
+        lo = hi
+    return t_last, y_out, total
+
+
 def solve_radau(
     fun: Dispatcher,
     t_span: tuple[float, float],
@@ -1322,6 +1385,7 @@ def solve_radau(
     second_order: int = 0,
     stages: int = 3,
     newton_hold: int = 0,
+    max_step_windows: Sequence[tuple[float, float, float]] = (),
 ) -> RadauResult:
     """Integrate ``y' = fun(t, y)`` over ``t_span`` with the Radau IIA method; sample at ``t_eval``.
 
@@ -1343,7 +1407,12 @@ def solve_radau(
     * ``newton_hold``: after a Newton failure (which halves the step), the step may not grow for this
       many accepted steps (RADAU5 holds it for one step after any rejection).  Without it the controller,
       which sees only the error estimate, grows the step straight back to where Newton fails: HS2 of
-      the crane with 5 stages failed at one attempt in three.
+      the crane with 5 stages failed at one attempt in three;
+    * ``max_step_windows``: ``(t_a, t_b, h)`` triples, the step at most ``h`` within ``[t_a, t_b]`` (and
+      ``max_step`` elsewhere): a fast growing mode is followed there, and the step is free again after
+      it (hybridlab.analysis.instability finds such windows).  The integration restarts at every window
+      edge (a new initial step and Jacobian) from the state reached; forward integration only.  Empty
+      (the default): one integration over ``t_span``, step for step the solve without the option.
     """
     _check_callback(fun, "fun")
     if jac is not None:
@@ -1379,34 +1448,47 @@ def solve_radau(
             nsteps=0,
             nrejected=0,
         )
-    y_out = np.full((t_ev.shape[0], n), np.nan)
-    counters = np.zeros(N_COUNTERS, dtype=np.int64)
-    n_at_t0 = int(np.count_nonzero(t_ev == t0))  # leading points (t_eval is sorted)
-    y_out[:n_at_t0] = y0_arr
-    counters[K_NOUT] = n_at_t0
-    counters[K_NEWTON_HOLD] = newton_hold
+    segments = _segments(t0, t_bound, float(max_step), max_step_windows)
     _ensure_core_compiled()
-    t_last = _radau_core(
-        fun,
-        _no_jac if jac is None else jac,
-        jac is not None,
-        t0,
-        t_bound,
-        y0_arr,
-        t_ev,
-        rtol_v,
-        atol_arr,
-        par,
-        0.0 if first_step is None else float(first_step),
-        float(max_step),
-        int(max_steps),
-        fd_arr,
-        int(min_jac_age),
-        int(second_order),
-        _METHODS[int(stages)],
-        y_out,
-        counters,
-    )
+
+    def run(
+        a: float, b: float, y_a: np.ndarray, h_max: float, t_seg: np.ndarray, first: float, steps: int
+    ) -> tuple:
+        """One integration by the core over [a, b] sampled at t_seg; (t_last, y_out, counters)."""
+        y_seg = np.full((t_seg.shape[0], n), np.nan)
+        c = np.zeros(N_COUNTERS, dtype=np.int64)
+        n_at_a = int(np.count_nonzero(t_seg == a))  # leading points (t_eval is sorted)
+        y_seg[:n_at_a] = y_a
+        c[K_NOUT] = n_at_a
+        c[K_NEWTON_HOLD] = newton_hold
+        t_end = _radau_core(
+            fun,
+            _no_jac if jac is None else jac,
+            jac is not None,
+            a,
+            b,
+            y_a,
+            t_seg,
+            rtol_v,
+            atol_arr,
+            par,
+            first,
+            h_max,
+            steps,
+            fd_arr,
+            int(min_jac_age),
+            int(second_order),
+            _METHODS[int(stages)],
+            y_seg,
+            c,
+        )
+        return t_end, y_seg, c
+
+    first_h = 0.0 if first_step is None else float(first_step)
+    if len(segments) == 1:
+        t_last, y_out, counters = run(t0, t_bound, y0_arr, float(max_step), t_ev, first_h, int(max_steps))
+    else:
+        t_last, y_out, counters = _run_segments(run, segments, y0_arr, t_ev, first_h, int(max_steps))
     status = int(counters[K_STATUS])
     message = _MESSAGES[status]
     if status != STATUS_SUCCESS:

@@ -572,3 +572,59 @@ def test_five_stage_dense_output_between_steps() -> None:
 def test_stages_must_be_three_or_five(stages) -> None:
     with pytest.raises(ValueError, match=r"`stages` = .*: expected 3 or 5\.$"):
         solve_radau(square_fun, (0.0, 1.0), np.array([1.0]), np.array([1.0]), stages=stages)
+
+
+# ---------------------------------------------------------------------------------------------------
+# max_step_windows: a step limit over a window where a fast mode grows
+# ---------------------------------------------------------------------------------------------------
+@njit
+def burst_fun(t, y, p, out):
+    """z' = (sigma(t) + i omega) z in (y0, y1), sigma = p[0] on [p[1], p[2]] and p[3] elsewhere, omega =
+    p[4]; y2' = cos t, a slow part that alone sets the step."""
+    sigma = p[0] if p[1] <= t <= p[2] else p[3]
+    out[0] = sigma * y[0] - p[4] * y[1]
+    out[1] = p[4] * y[0] + sigma * y[1]
+    out[2] = np.cos(t)
+
+
+BURST = np.array([60.0, 1.0, 1.3, -60.0, 2000.0])  # the fast mode grows by e^18 over [1, 1.3]
+
+
+def burst_exact(t: np.ndarray, z0: float) -> np.ndarray:
+    """|z|(t) of burst_fun from |z(0)| = z0."""
+    grow, lo, hi, decay = BURST[:4]
+    inside = np.clip(t, lo, hi) - lo
+    return z0 * np.exp(grow * inside + decay * (t - inside))
+
+
+def test_max_step_window_resolves_a_growing_mode_that_the_free_solve_damps() -> None:
+    z0 = 1e-9 * np.exp(60.0)  # |z| = 1e-9 at t = 1, 6.6e-2 at t = 1.3, below atol before the window
+    y0 = np.array([z0, 0.0, 0.0])
+    t_eval = np.linspace(0.0, 2.0, 201)
+    free = solve_radau(burst_fun, (0.0, 2.0), y0, t_eval, rtol=1e-6, atol=1e-6, params=BURST, stages=5)
+    period = 2 * np.pi / BURST[4]
+    windowed = solve_radau(
+        burst_fun, (0.0, 2.0), y0, t_eval, rtol=1e-6, atol=1e-6, params=BURST, stages=5,
+        max_step_windows=[(1.0, 1.6, period / 10)],
+    )  # fmt: skip
+    assert free.status == 0 and windowed.status == 0
+    # the growth over the window (the amplitude at its start is below atol: noise of each solve)
+    a, b = np.searchsorted(t_eval, 1.0), np.searchsorted(t_eval, 1.3)
+    growth = lambda r: float(np.hypot(*r.y[b, :2]) / np.hypot(*r.y[a, :2]))  # noqa: E731
+    exact = float(burst_exact(t_eval[b], 1.0) / burst_exact(t_eval[a], 1.0))  # e^18
+    assert abs(growth(windowed) / exact - 1) < 1e-3, (growth(windowed), exact)  # observed 6e-6
+    assert growth(free) < 1e-3 * exact, growth(free)  # observed 6e-10: the free solve damps the burst
+    assert windowed.nsteps > 0.6 / (period / 10)  # at most period / 10 a step over the window ...
+    assert np.all(np.isfinite(windowed.y))  # ... every output written, the window edges too
+    assert np.allclose(windowed.y[:, 2], np.sin(t_eval), atol=1e-5)
+
+
+def test_max_step_windows_empty_is_the_plain_solve_and_bad_windows_raise() -> None:
+    y0 = np.array([1e-3, 0.0, 0.0])
+    t_eval = np.linspace(0.0, 2.0, 51)
+    plain = solve_radau(burst_fun, (0.0, 2.0), y0, t_eval, params=BURST, stages=5)
+    empty = solve_radau(burst_fun, (0.0, 2.0), y0, t_eval, params=BURST, stages=5, max_step_windows=())
+    assert np.array_equal(plain.y, empty.y) and plain.nfev == empty.nfev and plain.nlu == empty.nlu
+    for bad in ([(1.0, 0.5, 0.1)], [(0.5, 1.0, 0.0)], [(0.5, 1.0)]):
+        with pytest.raises(ValueError, match="max_step_windows"):
+            solve_radau(burst_fun, (0.0, 2.0), y0, t_eval, params=BURST, max_step_windows=bad)
