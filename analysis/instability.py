@@ -105,11 +105,11 @@ class GrowthWindow:
 
     def describe(self) -> str:
         """One line: where, how fast, how much, whose."""
-        whose = {"structure": "RS has it too", "loop": "the loop's: RS has none"}.get(self.origin or "")
+        whose = {"structure": ", RS's too", "loop": ", the loop's (not in RS)"}.get(self.origin or "", "")
         return (
-            f"t = {self.start:.2f}..{self.end:.2f} s: mode {self.frequency:,.0f} rad/s, Re lambda up to"
-            f" {self.growth_rate:+.3g} /s at t = {self.peak_time:.2f} s, integral {self.growth_integral:.3g}"
-            f" (x{self.amplification:.3g})" + (f", {whose}" if whose else "")
+            f"t = {self.start:.2f}..{self.end:.2f} s: {self.frequency:,.0f} rad/s, Re up to"
+            f" {self.growth_rate:+.3g} /s (t = {self.peak_time:.2f}), integral {self.growth_integral:.3g}"
+            f" (x{self.amplification:.3g}){whose}"
         )
 
 
@@ -158,17 +158,24 @@ class InstabilityReport:
         return lines + [f"  {w.describe()}" for w in self.windows]
 
 
+def eigenvalues(
+    sys_: System, p: np.ndarray, t: np.ndarray, y: np.ndarray, *, ideal: bool = False
+) -> np.ndarray:
+    """(m, n) complex: the eigenvalues [1/s] of the Jacobian df/dy of `sys_` at each (t[k], y[k])."""
+    t = np.ascontiguousarray(t, dtype=float)
+    y = np.ascontiguousarray(y, dtype=float)
+    jac = np.empty((t.size, y.shape[1], y.shape[1]))
+    _jacobians(sys_.module.rhs_ideal if ideal else sys_.module.rhs, t, y, p, FD_SCALE, jac)
+    return np.linalg.eigvals(jac)
+
+
 def fast_growth(
     sys_: System, p: np.ndarray, t: np.ndarray, y: np.ndarray, *, ideal: bool = False,
     min_frequency: float = MIN_FREQUENCY,
 ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """(g, omega), both (m,): the largest Re lambda of the modes with |lambda| >= min_frequency of the
     Jacobian at each (t[k], y[k]) (y: (m, n)) [1/s], and that mode's |Im lambda| [rad/s]."""
-    t = np.ascontiguousarray(t, dtype=float)
-    y = np.ascontiguousarray(y, dtype=float)
-    jac = np.empty((t.size, y.shape[1], y.shape[1]))
-    _jacobians(sys_.module.rhs_ideal if ideal else sys_.module.rhs, t, y, p, FD_SCALE, jac)
-    lam = np.linalg.eigvals(jac)
+    lam = eigenvalues(sys_, p, t, y, ideal=ideal)
     re = np.where(np.abs(lam) >= min_frequency, lam.real, -np.inf)
     k = np.argmax(re, axis=1)
     rows = np.arange(t.size)
@@ -201,8 +208,7 @@ def _bisect(s: _Sampler, coarse: np.ndarray) -> None:
     """Sample every interval between the `coarse` indices down to adjacent outputs where g may cross 0."""
     s.need(coarse)
     t, g = s.t, s.g
-    slope = np.abs(np.diff(g[coarse])) / np.diff(t[coarse])
-    slope = np.where(np.isfinite(slope), slope, 0.0)
+    slope = np.abs(np.diff(np.maximum(g[coarse], -1e6))) / np.diff(t[coarse])  # -inf: no fast mode
     padded = np.concatenate([[0.0], slope, [0.0]])
     local = LIPSCHITZ_SAFETY * np.maximum(np.maximum(padded[:-2], padded[1:-1]), padded[2:])
     stack = [(int(a), int(b), float(lip)) for a, b, lip in zip(coarse[:-1], coarse[1:], local, strict=True)]
@@ -213,8 +219,8 @@ def _bisect(s: _Sampler, coarse: np.ndarray) -> None:
         m = (a + b) // 2
         s.need(np.array([m]))
         for lo, hi in ((a, m), (m, b)):
-            lip_child = max(lip, LIPSCHITZ_SAFETY * abs(g[hi] - g[lo]) / (t[hi] - t[lo]))
-            stack.append((lo, hi, lip_child if np.isfinite(lip_child) else lip))
+            rise = abs(max(g[hi], -1e6) - max(g[lo], -1e6))
+            stack.append((lo, hi, max(lip, LIPSCHITZ_SAFETY * rise / (t[hi] - t[lo]))))
 
 
 def _windows(s: _Sampler) -> list[GrowthWindow]:

@@ -132,13 +132,18 @@ class RunSettings:
     perturbation: float = 1e-9
     spectrum_duration: float = 1000.0
     stages: int = 5  # of the Radau IIA method (monolithic.SolverOptions)
+    # every hybrid's growth windows solved again with a step limit (monolithic.resolve_growth, N18)
+    resolve_growth: bool = False
 
     def __post_init__(self) -> None:
         problems = [
             f"{k} = {v!r} must be a positive finite number"
             for k, v in asdict(self).items()
-            if k != "stages" and not (math.isfinite(v) and (v > 0 or (k == "amplitude" and v == 0)))
+            if k not in ("stages", "resolve_growth")
+            and not (math.isfinite(v) and (v > 0 or (k == "amplitude" and v == 0)))
         ]
+        if not isinstance(self.resolve_growth, bool):
+            problems.append(f"resolve_growth = {self.resolve_growth!r} must be true or false")
         from hybridlab.analysis.monolithic import stages_problems  # (lazy, as everywhere in this module)
 
         problems += stages_problems(self.stages)
@@ -208,6 +213,7 @@ class RunStore:
         if old is not None:
             old.setdefault("stages", 3)  # a sweep from before the 5-stage method was solved with 3
             old.setdefault("sensitivity_method", 1)  # and its twin apart from RS
+            old.setdefault("resolve_growth", False)  # and its growth windows not solved again
             differ = [
                 f"{k} = {old.get(k)!r} there, {v!r} asked"
                 for k, v in mine.items()
@@ -262,7 +268,11 @@ def _options(settings: RunSettings) -> Any:
     from hybridlab.analysis.monolithic import SolverOptions
 
     return SolverOptions(
-        rtol=settings.rtol, atol=settings.atol, dt_out=settings.dt_out, stages=settings.stages
+        rtol=settings.rtol,
+        atol=settings.atol,
+        dt_out=settings.dt_out,
+        stages=settings.stages,
+        resolve_growth=settings.resolve_growth,
     )
 
 
@@ -292,7 +302,10 @@ def reference_task(settings: RunSettings, omega: float, with_chaos: bool) -> Ref
         )
     else:
         sol = simulate("RS", params, duration=settings.duration, options=options)
+    from hybridlab.analysis.instability import monitor
+
     rec = _record("RS", omega, settings) | {"status": "ok", "solver": sol.stats}
+    rec["growth"] = monitor(sol).as_dict()  # the structure's own growing modes (instability)
     if with_chaos:
         rec["sensitivity"] = sens.as_dict()
     rec["wall_time_s"] = time.perf_counter() - start
@@ -306,6 +319,7 @@ def reference_record(ref: ReferenceRun) -> dict[str, Any]:
 
 def hybrid_task(settings: RunSettings, system: str, omega: float, ref: ReferenceRun) -> dict[str, Any]:
     """Solve `system` at `omega` and its norms of Eqs. (163)-(165) against the RS run `ref`."""
+    from hybridlab.analysis.instability import InstabilityReport, compare_with_reference, monitor
     from hybridlab.analysis.monolithic import Solution, simulate
     from hybridlab.analysis.norms import error_norms
     from hybridlab.analysis.systems import load_system
@@ -315,10 +329,14 @@ def hybrid_task(settings: RunSettings, system: str, omega: float, ref: Reference
     hyb = simulate(system, params, duration=settings.duration, options=_options(settings), forces=False)
     rs = Solution(load_system("RS"), params, ref.t, ref.y, ref.observed, False, 0.0, {})
     norms = error_norms(rs, hyb).final()
+    stored = ref.record.get("growth")
+    rs_growth = InstabilityReport.from_dict(stored) if stored is not None else monitor(rs)
+    growth = compare_with_reference(hyb.growth or monitor(hyb), rs_growth)
     return _record(system, omega, settings) | {
         "status": "ok",
         "norms": norms,
         "solver": hyb.stats,
+        "growth": growth.as_dict(),
         "wall_time_s": time.perf_counter() - start,
     }
 
@@ -564,10 +582,19 @@ def _failure(system: str, omega: float, s: RunSettings, fut: Any, ref: Any) -> d
 PAPER_JOINT = {"HS1": "base", "HS2": "boom", "HS3": "base"}
 NORMS = ("E_s^WS", "E_E^WS", "E^HI_delta", "E^HI_x", "E^HI_y", "E^HS_delta", "E^HS_x", "E^HS_y")
 EXTRA = tuple(f"{n}[boom]" for n in NORMS[2:])
+# The instability monitor's windows of a hybrid run (growth_*: all; loop_windows: those RS has not) and
+# of its RS run (rs_growth_windows); empty for a run stored before the monitor.
+GROWTH_COLUMNS = (
+    "growth_windows",
+    "loop_windows",
+    "growth_max_rate",
+    "growth_max_integral",
+    "rs_growth_windows",
+)
 CHAOS_COLUMNS = ("rs_regime", "rs_growth", "rs_lyapunov", "rs_floor_E_s", "rs_min_abs_sin_phi")
 COLUMNS = (
     "Omega", "system", "status", "interface", *NORMS, *EXTRA, "chaotic", *CHAOS_COLUMNS,
-    "min_abs_sin_phi", "wall_time_s", "error",
+    "min_abs_sin_phi", *GROWTH_COLUMNS, "wall_time_s", "error",
 )  # fmt: skip
 
 
@@ -586,6 +613,7 @@ def collect_rows(config: SweepConfig) -> list[dict[str, Any]]:
             "rs_lyapunov": sens.get("lyapunov"),
             "rs_floor_E_s": sens.get("floor_E_s"),
             "rs_min_abs_sin_phi": (rs or {}).get("solver", {}).get("min_abs_sin_phi"),
+            "rs_growth_windows": _window_count((rs or {}).get("growth")),
         }
         for system in systems:
             rec = store.load(system, omega) if system != "RS" else rs
@@ -601,13 +629,30 @@ def collect_rows(config: SweepConfig) -> list[dict[str, Any]]:
                     "interface": joint,
                     "min_abs_sin_phi": rec.get("solver", {}).get("min_abs_sin_phi"),
                     "wall_time_s": rec.get("wall_time_s"),
-                }
+                } | growth_columns(rec.get("growth"))
                 for n in NORMS:
                     row[n] = norms.get(n if n.endswith("^WS") else f"{n}[{joint}]")
                 for n in EXTRA if system == "HS3" else ():
                     row[n] = norms.get(n)
             rows.append(row)
     return rows
+
+
+def _window_count(growth: dict[str, Any] | None) -> int | None:
+    return None if growth is None else len(growth["windows"])
+
+
+def growth_columns(growth: dict[str, Any] | None) -> dict[str, Any]:
+    """The GROWTH_COLUMNS of a hybrid run's stored growth report (None: stored before the monitor)."""
+    if growth is None:
+        return {}
+    windows = growth["windows"]
+    return {
+        "growth_windows": len(windows),
+        "loop_windows": sum(w.get("origin") == "loop" for w in windows),
+        "growth_max_rate": max((w["growth_rate"] for w in windows), default=None),
+        "growth_max_integral": max((w["growth_integral"] for w in windows), default=None),
+    }
 
 
 def write_table(rows: list[dict[str, Any]], path: Path) -> Path:

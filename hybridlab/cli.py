@@ -69,6 +69,11 @@ def _solver_args(p: argparse.ArgumentParser, rtol: float = 1e-8, atol: float = 1
         default=5,
         help="Radau IIA stages: 5 (order 9, default) or 3 (order 5, scipy's method)",
     )
+    p.add_argument(
+        "--resolve-growth",
+        action="store_true",
+        help="solve every window of a growing fast mode again with a step limit (paper-notes N18)",
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:

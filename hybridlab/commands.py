@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
+from hybridlab.analysis.instability import InstabilityReport, compare_with_reference, monitor
 from hybridlab.analysis.modes import free_vibration_spectrum, linear_modes, spectrum_peaks
 from hybridlab.analysis.monolithic import Solution, SolverOptions, simulate
 from hybridlab.analysis.norms import error_norms
@@ -19,7 +20,13 @@ POLE_WARNING = 0.1
 
 
 def _options(args: argparse.Namespace) -> SolverOptions:
-    return SolverOptions(rtol=args.rtol, atol=args.atol, dt_out=args.dt_out, stages=args.stages)
+    return SolverOptions(
+        rtol=args.rtol,
+        atol=args.atol,
+        dt_out=args.dt_out,
+        stages=args.stages,
+        resolve_growth=bool(getattr(args, "resolve_growth", False)),
+    )
 
 
 def save_time_series(path: Path, sol: Solution) -> None:
@@ -36,6 +43,27 @@ def save_time_series(path: Path, sol: Solution) -> None:
         raise ConfigError(f"--out {str(path)!r}: expected a .npz or .csv file name")
 
 
+def growth_report(sol: Solution, ref: Solution) -> InstabilityReport:
+    """The instability monitor's windows of `sol`, each marked as RS's too or the loop's (`ref`: RS)."""
+    rep = sol.growth or monitor(sol)
+    if sol.system.name == "RS":
+        return rep
+    return compare_with_reference(rep, ref.growth or monitor(ref))
+
+
+def growth_lines(rep: InstabilityReport, stats: dict[str, float]) -> list[str]:
+    """The windows for a summary, and whether a step limit resolved them (simulate --resolve-growth)."""
+    lines = rep.summary_lines()
+    if "unresolved_windows" in stats:
+        lines.append(
+            f"  solved with a step limit over {stats['resolved_windows']:.0f} window(s);"
+            f" unresolved: {stats['unresolved_windows']:.0f}"
+        )
+    elif rep.windows:
+        lines.append("  the solver's steps do not follow these modes (--resolve-growth solves them again)")
+    return lines
+
+
 def simulate_command(args: argparse.Namespace) -> int:
     get_split(args.system)
     if args.out is not None and args.out.suffix not in (".npz", ".csv"):
@@ -45,6 +73,7 @@ def simulate_command(args: argparse.Namespace) -> int:
     hyb = simulate(args.system, params, duration=args.duration, options=opts)
     ref = hyb if args.system == "RS" else simulate("RS", params, duration=args.duration, options=opts)
     norms = {} if args.system == "RS" else error_norms(ref, hyb).final()
+    growth = growth_report(hyb, ref)
     if args.out is not None:
         save_time_series(args.out, hyb)
     summary = {
@@ -58,6 +87,7 @@ def simulate_command(args: argparse.Namespace) -> int:
         "norms": norms,
         "wall_time_s": {"hybrid": hyb.wall_time, "reference": ref.wall_time},
         "solver": hyb.stats,
+        "growth": growth.as_dict(),
     }
     if args.json:
         print(json.dumps(summary, indent=2))
@@ -76,6 +106,7 @@ def simulate_command(args: argparse.Namespace) -> int:
     )
     if args.out is not None:
         print(f"  time series: {args.out}")
+    print("\n".join(f"  {line}" for line in growth_lines(growth, hyb.stats)))
     near_pole = min(hyb.stats["min_abs_sin_phi"], ref.stats["min_abs_sin_phi"])
     if near_pole < POLE_WARNING:
         print(

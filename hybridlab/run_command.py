@@ -319,7 +319,21 @@ def summary(config: RunConfig, traj: object, signals: JointSignals | None = None
         for k, v in norms.items():
             lines.append(f"{k:<22}{v:>14.6g}{mono_norms[k]:>14.6g}")
         lines += _criteria_lines(config, sol, rs, signals)
+        lines += _growth_lines(config, sol, mono, rs)
     return "\n".join(lines)
+
+
+def _growth_lines(config: RunConfig, sol: Solution, mono: Solution, rs: Solution) -> list[str]:
+    """The instability monitor's windows along the emulator's states and the monolithic solution, each
+    marked as RS's too or the loop's (hybridlab.analysis.instability, paper-notes N18)."""
+    from hybridlab.analysis.instability import compare_with_reference, monitor
+
+    ref = monitor(rs)
+    lines: list[str] = []
+    for label, s in (("emulator", sol), ("monolithic", mono)):
+        rep = compare_with_reference(monitor(s), ref)
+        lines += rep.summary_lines(f"{config.system} {label}")
+    return lines
 
 
 def check_role(role: str) -> str:

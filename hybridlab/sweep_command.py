@@ -67,6 +67,7 @@ def config_from_args(args: argparse.Namespace) -> SweepConfig:
             perturbation=args.perturbation,
             spectrum_duration=duration,
             stages=args.stages,
+            resolve_growth=args.resolve_growth,
         )
     except ConfigError as e:
         problems += e.problems

@@ -15,6 +15,7 @@ from hybridlab.analysis.instability import (
     GrowthWindow,
     InstabilityReport,
     compare_with_reference,
+    eigenvalues,
     fast_growth,
     monitor,
     monitor_states,
@@ -103,12 +104,11 @@ def test_issue_21_table_rs_never_hs1_at_527_5(to_530: dict) -> None:
     rs, hs1 = to_530["RS"], to_530["HS1"]
     rs_rep = monitor(rs)
     assert rs_rep.windows == ()  # RS: always damped
-    sel = (rs.t >= 526) & (rs.t <= 530)
-    g_rs, omega_rs = fast_growth(
-        rs.system, rs.system.parameter_vector(rs.params), rs.t[sel][::10], rs.y[sel][::10]
-    )
-    cable = omega_rs > 5000
-    assert np.all(cable) and np.all((g_rs > -340) & (g_rs < -200))  # issue: -225 to -320 /s
+    lam = eigenvalues(rs.system, rs.system.parameter_vector(rs.params), rs.t[::50], rs.y[::50])  # every 0.5 s
+    cable = lam[np.arange(lam.shape[0]), np.argmax(np.abs(lam.imag), axis=1)]  # the fastest oscillatory mode
+    assert np.all(np.abs(cable.imag) > 7000)  # observed 7,570-9,270 rad/s
+    assert np.all((cable.real > -370) & (cable.real < -220))  # observed -359 to -225 (issue: -225 to -320)
+    assert np.median(cable.real) == pytest.approx(-323, abs=5)  # issue: median -323 /s
     rep = compare_with_reference(monitor(hs1), rs_rep)
     (w,) = [x for x in rep.windows if x.start <= 527.5 <= x.end]
     assert w.peak_time == pytest.approx(527.5, abs=0.03)
