@@ -4,8 +4,9 @@ Figs. 8-15: one error norm of Eqs. (163)-(165) against Omega for HS1-HS3, at the
 (the cabin base; HS2's boom pivot, paper-notes N8), with HS3's second interface dashed where it applies.
 The y axis is logarithmic (the norms span four decades). Omega where the reference itself is chaotic
 (`hybridlab.analysis.chaos`) are shaded red, "sensitive" ones orange; a hybrid run whose own payload swung
-to the pole (chaos.NEAR_POLE) is marked x on its curve; and the paper's bounds of Sec. 4.2
-(HS1 0.4, HS3 0.7; HS2's 0.04 on Fig. 8) are dotted lines in the system's colour.
+to the pole (chaos.NEAR_POLE) is marked x on its curve, one where the instability monitor found a fast
+mode of the loop's growing (analysis.instability, paper-notes N18) an open triangle; and the paper's
+bounds of Sec. 4.2 (HS1 0.4, HS3 0.7; HS2's 0.04 on Fig. 8) are dotted lines in the system's colour.
 
 Fig. 16: the spectrum of the unforced free vibration (Sec. 4.3) of all four systems, with an inset around
 Omega = 5.4.
@@ -86,7 +87,7 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
     omegas = sorted({r["Omega"] for r in rows})
     regimes = _regimes(rows)
     _shade(ax, regimes, omegas)
-    swung = False
+    swung = grew = False
     for system in ("HS1", "HS2", "HS3"):
         w, v = _series(rows, system, column)
         if not np.isfinite(v).any():
@@ -100,6 +101,11 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
         if own.any():
             ax.plot(w[own], v[own], "x", color=COLORS[system], ms=5)
             swung = True
+        _, loop = _series(rows, system, "loop_windows")
+        growing = np.nan_to_num(loop) > 0
+        if growing.any():
+            ax.plot(w[growing], v[growing], "^", mfc="none", color=COLORS[system], ms=4)
+            grew = True
         if system == "HS3" and not column.endswith("^WS"):
             w2, v2 = _series(rows, system, f"{column}[boom]")
             if np.isfinite(v2).any():
@@ -118,6 +124,8 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
         ax.plot([], [], "s", color="tab:orange", alpha=0.3, label="RS sensitive")
     if swung:
         ax.plot([], [], "x", color="grey", label="hybrid payload at the pole")
+    if grew:
+        ax.plot([], [], "^", mfc="none", color="grey", label="a fast mode grows (the loop's, N18)")
     ax.legend(fontsize=8, loc="best")
     ax.grid(True, which="major", alpha=0.3)
     return fig

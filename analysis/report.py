@@ -461,6 +461,57 @@ def _own_pole_lines(rows: Rows) -> list[str]:
     ]
 
 
+def _growth_lines(rows: Rows, settings: Any) -> list[str]:
+    """The hybrid runs with a fast mode growing for a while (the instability monitor, paper-notes N18),
+    per system: how many Omega, which, the largest growth rate; and whether RS has such windows."""
+    ok = [r for r in _ok(rows) if r.get("growth_windows") is not None]
+    if not ok:
+        return []
+    lines = [
+        "",
+        "## Where the hybrid loop makes a fast mode grow for a while",
+        "",
+        "The frozen-time eigenvalues of the linearised system along every solution"
+        " (`analysis/instability.py`, paper-notes N18): a window is a time where a mode of at least 100 rad/s"
+        " has a positive real part; the loop's if RS, monitored along its own solution, has no window there"
+        " (marked ^ in the figures). The growth integral is the log of the mode's linearised amplification"
+        " over the window. "
+        + (
+            "Every window was solved again with the step at most a tenth of the mode's period"
+            " (`--resolve-growth`)."
+            if getattr(settings, "resolve_growth", False)
+            else "The solver's steps do not follow these modes: their bursts are damped, not solved"
+            " (`--resolve-growth` solves them)."
+        ),
+        "",
+        "| system | Omega with windows | the loop's | largest Re lambda [1/s] | largest integral"
+        " | the loop's at Omega |",
+        "| --- | --- | --- | --- | --- | --- |",
+    ]
+    rs_with = sorted({r["Omega"] for r in ok if (r.get("rs_growth_windows") or 0) > 0})
+    for system in ("HS1", "HS2", "HS3"):
+        mine = [r for r in ok if r["system"] == system]
+        if not mine:
+            continue
+        hit = [r for r in mine if (r.get("growth_windows") or 0) > 0]
+        loop = [r for r in mine if (r.get("loop_windows") or 0) > 0]
+        top = max(hit, key=lambda r: r.get("growth_max_rate") or 0.0, default=None)
+        big = max(hit, key=lambda r: r.get("growth_max_integral") or 0.0, default=None)
+        where = ", ".join(f"{r['Omega']:g}" for r in loop) or "-"
+        lines.append(
+            f"| {system} | {len(hit)} of {len(mine)} | {len(loop)} | {_fmt(top and top['growth_max_rate'])}"
+            f" (Omega = {top['Omega']:g}) | {_fmt(big and big['growth_max_integral'])} | {where} |"
+            if top and big
+            else f"| {system} | 0 of {len(mine)} | 0 | - | - | - |"
+        )
+    lines += [
+        "",
+        f"RS has windows of its own at {len(rs_with)} Omega"
+        + (f" ({', '.join(f'{w:g}' for w in rs_with)})." if rs_with else "."),
+    ]
+    return lines
+
+
 def render(
     rows: Rows,
     config: SweepConfig,
@@ -527,6 +578,7 @@ def render(
         "",
         *_chaos_table(rows),
         *_own_pole_lines(rows),
+        *_growth_lines(rows, s),
         "",
         "Each claim below says what happens to it without the chaotic Omega. Claims whose verdict changes"
         " without them: "
