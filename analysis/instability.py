@@ -41,6 +41,7 @@ LIPSCHITZ_SAFETY = 2.0  # factor on the slope estimate in the bisection test
 RECOVERY_HORIZON = 5.0  # s after a window searched for the return of the growth integral to zero
 RECOVERY_CHUNK = 16  # output steps sampled at a time while following a window to its recovery
 FREQUENCY_MATCH = 1.5  # an RS window of a frequency within this factor is the same mode
+SUMMARY_WINDOWS = 6  # windows a summary lists (those of the largest growth integral)
 FD_SCALE = 1e-3  # the magnitude below which a state's difference increment stops shrinking
 _FD_STEP = float(np.finfo(float).eps) ** 0.5  # forward differences: relative error ~ sqrt(eps)
 
@@ -146,8 +147,9 @@ class InstabilityReport:
             float(d["coarse_step"]),
         )
 
-    def summary_lines(self, label: str | None = None) -> list[str]:
-        """The report as lines for a command's summary."""
+    def summary_lines(self, label: str | None = None, *, most: int = SUMMARY_WINDOWS) -> list[str]:
+        """The report as lines for a command's summary: the `most` windows of the largest growth
+        integral, in time order, and how many more there are."""
         name = label or self.system
         if not self.windows:
             return [
@@ -155,7 +157,11 @@ class InstabilityReport:
                 f" {self.samples} linearisations)"
             ]
         lines = [f"growing modes ({name}): {len(self.windows)} window(s), {self.samples} linearisations"]
-        return lines + [f"  {w.describe()}" for w in self.windows]
+        shown = sorted(self.windows, key=lambda w: w.growth_integral, reverse=True)[:most]
+        lines += [f"  {w.describe()}" for w in sorted(shown, key=lambda w: w.start)]
+        if len(self.windows) > most:
+            lines.append(f"  ... and {len(self.windows) - most} with a smaller growth integral")
+        return lines
 
 
 def eigenvalues(
