@@ -498,11 +498,12 @@ def _growth_lines(rows: Rows, settings: Any) -> list[str]:
         top = max(hit, key=lambda r: r.get("growth_max_rate") or 0.0, default=None)
         big = max(hit, key=lambda r: r.get("growth_max_integral") or 0.0, default=None)
         where = ", ".join(f"{r['Omega']:g}" for r in loop) or "-"
+        if top is None or big is None:
+            lines.append(f"| {system} | 0 of {len(mine)} | 0 | - | - | - |")
+            continue
         lines.append(
-            f"| {system} | {len(hit)} of {len(mine)} | {len(loop)} | {_fmt(top and top['growth_max_rate'])}"
-            f" (Omega = {top['Omega']:g}) | {_fmt(big and big['growth_max_integral'])} | {where} |"
-            if top and big
-            else f"| {system} | 0 of {len(mine)} | 0 | - | - | - |"
+            f"| {system} | {len(hit)} of {len(mine)} | {len(loop)} | {_fmt(top['growth_max_rate'])}"
+            f" (Omega = {top['Omega']:g}) | {_fmt(big['growth_max_integral'])} | {where} |"
         )
     lines += [
         "",

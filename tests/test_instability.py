@@ -146,3 +146,37 @@ def test_resolve_growth_follows_the_burst_the_free_solve_hides(to_530: dict) -> 
     burst = (res.t > 527.2) & (res.t < 528.2)
     free_peak, resolved_peak = np.abs(piece.y[burst, col]).max(), np.abs(res.y[burst, col]).max()
     assert resolved_peak > 1e3 * free_peak, (resolved_peak, free_peak)  # the burst the free solve hides
+
+
+def test_sweep_columns_and_report_lines_of_stored_windows() -> None:
+    from hybridlab.analysis.report import _growth_lines
+    from hybridlab.analysis.sweep import RunSettings, growth_columns
+
+    w = GrowthWindow(
+        start=1.0, end=2.0, peak_time=1.5, growth_rate=67.0, frequency=7830.0, growth_integral=27.9
+    )
+    rep = InstabilityReport(
+        "HS1", (replace(w, origin="loop"), replace(w, growth_rate=5.0, origin="structure")), 9, 100.0, 0.5
+    )
+    cols = growth_columns(rep.as_dict())
+    assert cols == {
+        "growth_windows": 2,
+        "loop_windows": 1,
+        "growth_max_rate": 67.0,
+        "growth_max_integral": 27.9,
+    }
+    assert growth_columns(None) == {}  # a run stored before the monitor
+    rows = [
+        {"Omega": 1.75, "system": "HS1", "status": "ok", "rs_growth_windows": 0} | cols,
+        {
+            "Omega": 2.0,
+            "system": "HS1",
+            "status": "ok",
+            "rs_growth_windows": 1,
+            "growth_windows": 0,
+            "loop_windows": 0,
+        },
+    ]
+    text = "\n".join(_growth_lines(rows, RunSettings()))
+    assert "| HS1 | 1 of 2 | 1 | 67 (Omega = 1.75) | 27.9 | 1.75 |" in text
+    assert "RS has windows of its own at 1 Omega (2)." in text
