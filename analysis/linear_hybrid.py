@@ -107,6 +107,20 @@ def steady_state(
     return abs(h), float(np.angle(h))
 
 
+def decay_rate(structure: LinearStructure) -> float:
+    """sigma [1/s]: the slowest decay -Re(s) of the monolithic structure's free vibration (the poles of
+    det(Z_C + Z_P e e^T) = 0), the rate at which a run's start-up transient dies out (0 if undamped)."""
+    M, C, K = structure.matrices()
+    n = structure.n
+    M, C, K = M.copy(), C.copy(), K.copy()
+    M[n - 1, n - 1] += structure.m_P
+    C[n - 1, n - 1] += structure.c_P
+    K[n - 1, n - 1] += structure.k_P
+    Minv = np.linalg.inv(M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
+    return max(0.0, float(np.min(-np.linalg.eigvals(A).real)))
+
+
 def loop_gain(structure: LinearStructure, omega: np.ndarray, G0: TransferFunction = None) -> np.ndarray:
     """The open loop L(i omega) = Z_P G0 [Z_C^-1]_{n-1,n-1}: the closed loop's characteristic
     equation is det Z_C (1 + L e^{-s tau}) = 0 for G = G0 e^{-s tau}. Shape of omega."""

@@ -95,27 +95,48 @@ def relax_stiff(
     )
 
 
-def linear_modes(system: str, params: CraneParameters | None = None) -> list[Mode]:
-    """Modes of the linearised system about static equilibrium, sorted by frequency.
+#: an eigenvalue whose imaginary part is at most this fraction of its modulus is a real pole (zeta
+#: above 1 - 5e-9): a finite-difference Jacobian splits a double real root into such a pair
+REAL_POLE_RTOL = 1e-4
 
-    For a hybrid system the actuator loops are included, so its extra (actuator) poles appear too.
-    """
+
+@dataclass(frozen=True)
+class RealPole:
+    """A real eigenvalue lambda = -rate: a motion that decays (or grows, rate < 0) without oscillating."""
+
+    rate: float  # -lambda [1/s]
+    time_constant: float  # 1 / rate [s]
+    dominant: str
+
+
+def linear_poles(system: str, params: CraneParameters | None = None) -> tuple[list[Mode], list[RealPole]]:
+    """(oscillatory modes sorted by frequency, real poles sorted by rate) of the system linearised about
+    static equilibrium. For a hybrid system the actuator loops are included, so its extra (actuator)
+    poles appear too; rigid or neutral zero roots are left out."""
     params = params or CraneParameters()
     sys_ = load_system(system)
     y = static_equilibrium(sys_, params)
     J = _jacobian(sys_, y, sys_.parameter_vector(params, A=0.0), False)
     lam, vec = np.linalg.eig(J)
     names = list(sys_.coordinates) * 2 + [f"actuator[{i}]" for i in range(sys_.n_state - 2 * sys_.nq)]
-    modes = []
+    modes, real = [], []
     for k in np.argsort(np.abs(lam)):
         lk = lam[k]
-        if lk.imag < -1e-9 or abs(lk) < 1e-9:
-            continue  # one of each conjugate pair; drop rigid/neutral zero roots
         w = abs(lk)
-        modes.append(
-            Mode(float(w), float(-lk.real / w), float(lk.imag), names[int(np.argmax(np.abs(vec[:, k])))])
-        )
-    return modes
+        if w < 1e-9:
+            continue  # a rigid or neutral zero root
+        dominant = names[int(np.argmax(np.abs(vec[:, k])))]
+        if abs(lk.imag) <= REAL_POLE_RTOL * w:
+            rate = float(-lk.real)
+            real.append(RealPole(rate, 1.0 / rate if rate != 0 else float("inf"), dominant))
+        elif lk.imag > 0:  # one of each conjugate pair
+            modes.append(Mode(float(w), float(-lk.real / w), float(lk.imag), dominant))
+    return modes, sorted(real, key=lambda r: r.rate)
+
+
+def linear_modes(system: str, params: CraneParameters | None = None) -> list[Mode]:
+    """The oscillatory modes of `linear_poles`, sorted by frequency."""
+    return linear_poles(system, params)[0]
 
 
 @dataclass(frozen=True)

@@ -125,7 +125,10 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="the distributed emulator: every lab role its own zenoh process")
     r.add_argument("--system", default="HS1", help="RS, HS1, HS2, HS3, or linear (default HS1)")
     r.add_argument(
-        "--omega", type=_non_negative("--omega"), default=1.75, help="ground frequency Omega (1.75)"
+        "--omega",
+        type=_non_negative("--omega"),
+        help="ground frequency Omega, rad/s (1.75; with --system linear the structure's excitation, "
+        "default its own, 10)",
     )
     r.add_argument(
         "--amplitude", type=_non_negative("--amplitude"), default=0.1, help="ground amplitude A (0.1)"
@@ -178,7 +181,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-kinetic-energy",
         type=_positive("--max-kinetic-energy"),
         metavar="J",
-        help="divergence guard: kinetic energy of a substructure node [J]",
+        help="divergence guard: kinetic energy of a substructure node [J] (default: twice the crane's "
+        "energy scale, 1,430 J at the default A and Omega; README)",
     )
     r.add_argument(
         "--rerun",

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridlab.analysis.modes import free_vibration_spectrum, linear_modes, spectrum_peaks
+from hybridlab.analysis.modes import free_vibration_spectrum, linear_poles, spectrum_peaks
 from hybridlab.analysis.monolithic import Solution, SolverOptions, simulate
 from hybridlab.analysis.norms import error_norms
 from hybridlab.errors import ConfigError
@@ -90,7 +90,7 @@ def modes_command(args: argparse.Namespace) -> int:
     if args.peaks < 1:
         raise ConfigError(f"--peaks = {args.peaks} must be >= 1")
     params = CraneParameters()
-    modes = linear_modes(args.system, params)
+    modes, real = linear_poles(args.system, params)
     omega, S = free_vibration_spectrum(args.system, params, duration=args.duration)
     peaks = spectrum_peaks(omega, S, count=args.peaks)
     if args.json:
@@ -99,16 +99,22 @@ def modes_command(args: argparse.Namespace) -> int:
                 {
                     "system": args.system,
                     "modes": [m.__dict__ for m in modes],
+                    "real_poles": [r.__dict__ for r in real],
                     "peaks": [p.__dict__ for p in peaks],
                 },
                 indent=2,
             )
         )
         return 0
-    print(f"{args.system}: linear modes about static equilibrium")
+    print(f"{args.system}: oscillatory modes about static equilibrium")
     print(f"  {'omega':>12} {'zeta':>10} {'omega_d':>12}  dominant")
     for m in modes:
         print(f"  {m.omega:12.5g} {m.zeta:10.4f} {m.omega_d:12.5g}  {m.dominant}")
+    if real:
+        print(f"{args.system}: real poles (no oscillation; rate = -lambda, time constant = 1/rate)")
+        print(f"  {'rate [1/s]':>12} {'tau [s]':>12}  dominant")
+        for r in real:
+            print(f"  {r.rate:12.5g} {r.time_constant:12.5g}  {r.dominant}")
     print(f"{args.system}: free vibration (u_g2 = 0, Table A.5), t = 0..{args.duration:g}, largest peaks")
     print(f"  {'omega':>10} {'relative':>10}")
     for pk in peaks:

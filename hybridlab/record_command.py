@@ -86,7 +86,10 @@ def recover_command(args: argparse.Namespace) -> int:
 
 
 def replay_command(args: argparse.Namespace) -> int:
-    """The live run's summary from a recording; or --publish it on zenoh; or --substitute one role."""
+    """The live run's summary from a recording; or --publish it on zenoh; or --substitute one role.
+
+    A partial recording (aborted run, salvaged file) is analysed as far as it goes, with a line saying
+    what is missing. The summary's exit status is the live run's: 3 for an aborted or diverged run."""
     from hybridlab.recorder.reader import read_run
 
     rec = read_run(args.file)
@@ -104,19 +107,31 @@ def replay_command(args: argparse.Namespace) -> int:
         report = substitute(rec, args.substitute)
         print(report.line() + salvaged)
         return 0 if report.matches else EXIT_MISMATCH
-    from hybridlab.recorder.replay import trajectory_from_recording
-    from hybridlab.run_command import summary
+    from hybridlab.recorder.replay import lockstep_digest, trajectory_from_recording
+    from hybridlab.run_command import summarise
 
     traj = trajectory_from_recording(rec)
     config = traj.config
+    omega = config.structure.Omega if config.structure is not None else config.params.excitation.Omega
     print(
         f"replay of run {config.run_id} from {args.file}{salvaged}: {config.system}, "
-        f"Omega = {config.params.excitation.Omega}, {config.steps} steps of dt = {config.dt:g} s, "
+        f"Omega = {omega:g} rad/s, {config.steps} steps of dt = {config.dt:g} s, "
         f"config hash {config.hash()}",
         flush=True,
     )
-    print(summary(config, traj))
-    return 0
+    for line in traj.missing:
+        print(f"recording: {line}")
+    if config.realtime and not any(m.kind == "done" for m in rec.order):
+        print("recording: no Done message, so the overruns of the nodes are not known (0 below)")
+    result = summarise(config, traj)
+    print(result.text)
+    digest, count = lockstep_digest(rec)
+    print(f"recording: {count} lockstep messages, payload SHA-256 {digest}")
+    if traj.abort is not None:
+        a = traj.abort
+        print(f"recording: the run was aborted at step {a.step}: {a.node}: {a.reason}")
+        return EXIT_ABORTED
+    return EXIT_ABORTED if result.diverged else 0
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]

@@ -9,6 +9,7 @@ import signal
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,7 +22,32 @@ if TYPE_CHECKING:
     from hybridlab.analysis.criteria import JointSignals
     from hybridlab.analysis.monolithic import Solution
 
-EXIT_ABORTED = 3
+EXIT_ABORTED = 3  # an aborted run, and a completed one that diverged (`Summary.diverged`)
+DEFAULT_OMEGA = 1.75  # rad/s, the crane's ground frequency when --omega is not given
+#: `hybridlab run`'s default divergence guard, in units of `kinetic_energy_scale`: 1,430 J for the
+#: paper's crane, 20 times the largest kinetic energy of RS over Omega <= 10 (71 J at Omega = 7) and
+#: 30 times that of any node of HS1-HS3 in normal runs (46 J); HS1 with the ATS unlimited
+#: (`--ats-drift none`) reaches 3,300 J.
+KINETIC_ENERGY_GUARD = 2.0
+
+
+def kinetic_energy_scale(params: object) -> float:
+    """The crane's energy scale [J]: the potential energy of lifting the cabin, boom and payload by
+    the cable length, (m_r + m_b + m_m) g R_0, plus the kinetic energy of the whole crane moving at the
+    ground's peak velocity, M (A Omega)^2 / 2 (M: every mass of Table A.2, the four support frames'
+    M_top + M_bottom each)."""
+    from hybridlab.mechanics.parameters import CraneParameters
+
+    assert isinstance(params, CraneParameters)
+    m, ex = params.inertias, params.excitation
+    upper = m.m_r + m.m_b + m.m_m
+    total = 4 * (m.M_top + m.M_bottom) + upper
+    return upper * params.g * params.lengths.R_0 + 0.5 * total * (ex.A * ex.Omega) ** 2
+
+
+def default_max_kinetic_energy(params: object) -> float:
+    """`--max-kinetic-energy`'s default [J]: KINETIC_ENERGY_GUARD times `kinetic_energy_scale`."""
+    return KINETIC_ENERGY_GUARD * kinetic_energy_scale(params)
 
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
@@ -29,7 +55,16 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     from hybridlab.mechanics.parameters import CraneParameters
     from hybridlab.nodes.config import Limits
 
-    params = CraneParameters().with_excitation(A=args.amplitude, Omega=args.omega)
+    omega = DEFAULT_OMEGA if args.omega is None else args.omega
+    params = CraneParameters().with_excitation(A=args.amplitude, Omega=omega)
+    structure = structure_from_args(args)
+    if structure is not None and args.omega is not None:  # --omega drives the linear structure too
+        from dataclasses import replace
+
+        structure = replace(structure, Omega=args.omega)
+    energy = args.max_kinetic_energy
+    if energy is None and structure is None:
+        energy = default_max_kinetic_energy(params)
     stroke, velocity, force = (
         v or (None, None) for v in (args.max_stroke, args.max_velocity, args.max_force)
     )
@@ -40,11 +75,11 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         velocity_rad_s=velocity[1],
         force_N=force[0],
         moment_Nm=force[1],
-        kinetic_energy_J=args.max_kinetic_energy,
+        kinetic_energy_J=energy,
     )
     return RunConfig(
         run_id=args.run_id or new_run_id(args.system),
-        structure=structure_from_args(args),
+        structure=structure,
         system=args.system,
         dt=args.dt,
         duration=args.duration,
@@ -174,30 +209,56 @@ def structure_from_args(args: argparse.Namespace) -> object:
     return RunConfig.from_dict({"run_id": "x", "system": "linear", "structure": data}).structure
 
 
+#: the linear structure's transient must have decayed to this fraction of its start before the fit
+SETTLED = 1e-3
+
+
 def linear_summary(config: RunConfig, traj: object) -> list[str]:
     """A linear structure's run against its closed form (paper-notes N15): the interface mass's steady
-    amplitude and phase at Omega, the closed form with the run's actuator and delay, the ideal one."""
-    from hybridlab.analysis.linear_hybrid import compare_run
+    amplitude and phase at Omega, the closed form with the run's actuator and delay, the ideal one.
+    A run too short for its slowest mode to decay to SETTLED before the fit window says so."""
+    from hybridlab.analysis.linear_hybrid import compare_run, decay_rate
     from hybridlab.nodes.trajectory import Trajectory
 
     assert isinstance(traj, Trajectory) and config.structure is not None
     st = config.structure
     x = traj.states["computational"][:, st.n - 1]
-    window = min(2.0, 0.5 * config.duration)
+    duration = float(traj.t[-1])
+    window = min(2.0, 0.5 * duration)
     c = compare_run(
         st, config.params.actuator, traj.t, x, delay=config.lab.channel("base", "x").delay,
         dt=config.dt, order=config.force_extrapolation(), window=window,
     )  # fmt: skip
-    return [
+    sigma = decay_rate(st)
+    needed = window + np.log(1 / SETTLED) / sigma if sigma > 0 else np.inf
+    left = float(np.exp(-sigma * (duration - window)))
+    lines = [
         f"linear structure, Omega = {st.Omega:g} rad/s, steady state over the last {window:g} s:",
         f"  {'':<34}{'amplitude':>12}{'phase [rad]':>13}",
         f"  {'run':<34}{c.amplitude:>12.6g}{c.phase:>13.6f}",
         f"  {'closed form, its actuator and delay':<34}{c.amplitude_closed:>12.6g}{c.phase_closed:>13.6f}",
         f"  {'closed form, ideal actuator':<34}{c.amplitude_exact:>12.6g}{c.phase_exact:>13.6f}",
         f"  run vs closed form: amplitude {c.amplitude_error:+.3e} relative, phase {c.phase_error:+.3e} rad",
-        f"  critical delay of the actuator loop: {1e3 * c.tau_cr:.3f} ms "
-        f"(c_eff = 0 estimate {1e3 * c.tau_cr_approx:.3f} ms)",
     ]
+    if duration < needed:
+        lines.append(
+            f"  not settled: the slowest mode decays as exp(-{sigma:.3g} t), so {100 * left:.2g} % of the "
+            f"start-up transient is left when the fit window opens at t = {duration - window:g} s; the "
+            f"comparison holds from a duration of {needed:.3g} s"
+        )
+    lines.append(
+        f"  critical delay of the actuator loop: {1e3 * c.tau_cr:.3f} ms "
+        f"(c_eff = 0 estimate {1e3 * c.tau_cr_approx:.3f} ms)"
+    )
+    return lines
+
+
+def _is_ideal(lab: object) -> bool:
+    """A lab without imperfections on any channel (the paper's best case)."""
+    from hybridlab.nodes.lab import ChannelLab, Lab
+
+    assert isinstance(lab, Lab)
+    return lab.default == ChannelLab() and all(ch == ChannelLab() for _, ch in lab.channels)
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -205,8 +266,9 @@ def run_command(args: argparse.Namespace) -> int:
 
     config = config_from_args(args)
     bar = _Bar(config)
+    omega = config.structure.Omega if config.structure is not None else config.params.excitation.Omega
     print(
-        f"run {config.run_id}: {config.system}, Omega = {config.params.excitation.Omega}, "
+        f"run {config.run_id}: {config.system}, Omega = {omega:g} rad/s, "
         f"{config.steps} steps of dt = {config.dt:g} s, config hash {config.hash()}",
         flush=True,
     )
@@ -235,9 +297,13 @@ def run_command(args: argparse.Namespace) -> int:
         live.close()
     traj = res.trajectory
     mcap = res.run_dir / "run.mcap"
-    print(summary(config, traj, _recorded_signals(mcap)))
+    result = summarise(config, traj, _recorded_signals(mcap))
+    print(result.text)
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))
+    if result.diverged:
+        print(f"hybridlab: run diverged: {result.diverged}", file=sys.stderr)
+        return EXIT_ABORTED
     return 0
 
 
@@ -284,11 +350,64 @@ def _criteria_lines(
     return lines
 
 
+@dataclass(frozen=True)
+class Summary:
+    """A run's summary: the text, and why the run diverged ("" if it did not)."""
+
+    text: str
+    diverged: str = ""
+
+
+def divergence(config: RunConfig, norms: dict[str, float], mono_norms: dict[str, float], diff: float) -> str:
+    """Why a run that completed has nonetheless diverged, or "": a norm that is not finite, or a norm
+    above 1 where the monolithic system's is not, in a run with a lab's imperfections (with the ideal
+    lab the emulator follows the monolithic system to ~1e-6, and a norm above 1 is the paper's own, as
+    HS2's in its Fig. 9)."""
+    bad = [k for k, v in norms.items() if not np.isfinite(v)]
+    if bad or not np.isfinite(diff):
+        return f"{', '.join(bad) or 'the state difference'} not finite"
+    if _is_ideal(config.lab):
+        return ""
+    above = [(k, v) for k, v in norms.items() if v > 1 and not mono_norms.get(k, np.inf) > 1]
+    if not above:
+        return ""
+    k, v = max(above, key=lambda kv: kv[1])
+    return (
+        f"{k} = {v:.4g} (monolithic {mono_norms[k]:.4g}): {len(above)} error norm(s) above 1 with the "
+        "lab's imperfections"
+    )
+
+
 def summary(config: RunConfig, traj: object, signals: JointSignals | None = None) -> str:
+    """The text of `summarise`."""
+    return summarise(config, traj, signals).text
+
+
+def _x_footnote(rs: Solution, cuts: tuple[object, ...]) -> list[str]:
+    """Why E^HI_x and J4 of x differ by orders of magnitude: Eq. (164) divides by the pose itself,
+    J4 by its motion from t = 0 (the cabin base sits at x = 1 m and moves about a millimetre)."""
+    out = []
+    for cut in cuts:
+        j = cut.joint  # type: ignore[attr-defined]
+        x = rs.interface(j, "C")[:, 0]
+        level, motion = float(np.sqrt(np.mean(x**2))), float(np.sqrt(np.mean((x - x[0]) ** 2)))
+        if motion > 0 and level > 10 * motion:
+            out.append(
+                f"  E^HI_x, E^HS_x[{j}] divide by the RS pose x itself (RMS {level:.3g} m, Eqs. 164-165), "
+                f"J4, J5 of {j}.x by its motion from t = 0 (RMS {motion:.3g} m): the same error reads "
+                f"{level / motion:.3g} times smaller in E^HI_x"
+            )
+    return out
+
+
+def summarise(config: RunConfig, traj: object, signals: JointSignals | None = None) -> Summary:
     """Steps, wall time, real-time factor, the paper's norms against monolithic RS, the emulator's
     difference to the monolithic solution of the same system, and the benchmark criteria J1-J5 and TI per
     actuator channel. `signals`: the per-step command and achieved poses of every cut joint (a recording's,
-    `hybridlab.recorder.replay.step_signals`); by default those a trajectory read from a recording carries."""
+    `hybridlab.recorder.replay.step_signals`); by default those a trajectory read from a recording carries.
+    A partial trajectory (a recording's, `RecordedTrajectory.steps` < config.steps) is compared over
+    its own length. The monolithic system is the paper's best case: its PI + spring-mass-damper
+    actuator and no lab imperfections, whatever the run's lab."""
     from hybridlab.analysis.monolithic import SolverOptions, simulate
     from hybridlab.analysis.norms import error_norms
     from hybridlab.nodes.trajectory import Trajectory
@@ -296,30 +415,48 @@ def summary(config: RunConfig, traj: object, signals: JointSignals | None = None
     assert isinstance(traj, Trajectory)
     if signals is None:
         signals = getattr(traj, "signals", None)  # a hybridlab.recorder.replay.RecordedTrajectory
+    steps = int(getattr(traj, "steps", config.steps))
+    duration = config.duration if steps == config.steps else config.t(steps)
     sol = traj.solution()
     opts = SolverOptions(dt_out=config.dt_out)
+    wall = max(traj.wall_time, 1e-9)
     lines = [
-        f"steps            {config.steps}",
-        f"wall time        {traj.wall_time:.3f} s ({config.steps / traj.wall_time:,.0f} steps/s)",
-        f"real-time factor {config.duration / traj.wall_time:.2f}x",
+        f"steps            {steps}" + ("" if steps == config.steps else f" of {config.steps}"),
+        f"wall time        {traj.wall_time:.3f} s ({steps / wall:,.0f} steps/s)",
+        f"real-time factor {duration / wall:.2f}x",
     ]
     if config.realtime:
-        lines.append(f"overruns         {traj.overruns} of {config.steps} steps missed the wall clock")
+        lines.append(f"overruns         {traj.overruns} of {steps} steps missed the wall clock")
     if config.structure is not None:
-        return "\n".join(lines + linear_summary(config, traj))
-    mono = simulate(config.system, config.params, duration=config.duration, options=opts)
+        return Summary("\n".join(lines + linear_summary(config, traj)))
+    if len(traj.t) < 2:
+        lines.append("no norms: the trajectory holds only the state at t = 0")
+        return Summary("\n".join(lines))
+    mono = simulate(config.system, config.params, duration=duration, options=opts)
     a, b = sol.state_vector(), mono.state_vector()
     diff = float(np.sqrt(np.sum((a - b) ** 2) / np.sum(b**2)))
     lines.append(f"emulator vs monolithic {config.system}: relative L2 state difference {diff:.3e}")
+    diverged = "" if np.isfinite(diff) else "the state difference is not finite"
     if config.system != "RS":
-        rs = simulate("RS", config.params, duration=config.duration, options=opts)
+        rs = simulate("RS", config.params, duration=duration, options=opts)
         norms = error_norms(rs, sol).final()
         mono_norms = error_norms(rs, mono).final()
         lines.append(f"{'error norm':<22}{'distributed':>14}{'monolithic':>14}")
         for k, v in norms.items():
             lines.append(f"{k:<22}{v:>14.6g}{mono_norms[k]:>14.6g}")
+        if not _is_ideal(config.lab):
+            actuators = {ch.actuator for _, ch in config.lab.channels} | {config.lab.default.actuator}
+            lines.append(
+                "  monolithic: the paper's best case, its PI + spring-mass-damper actuator and no lab"
+                " imperfections"
+                + ("; the run's actuator is servo-hydraulic" if "servo-hydraulic" in actuators else "")
+            )
+        lines += _x_footnote(rs, sol.system.split.cuts)
         lines += _criteria_lines(config, sol, rs, signals)
-    return "\n".join(lines)
+        diverged = divergence(config, norms, mono_norms, diff)
+    if diverged:
+        lines.append(f"DIVERGED: {diverged}")
+    return Summary("\n".join(lines), diverged)
 
 
 def check_role(role: str) -> str:
@@ -329,4 +466,4 @@ def check_role(role: str) -> str:
     return role
 
 
-__all__ = ["Path", "node_command", "router_command", "run_command"]
+__all__ = ["Path", "Summary", "node_command", "router_command", "run_command", "summarise", "summary"]

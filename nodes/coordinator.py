@@ -176,11 +176,22 @@ def _culprit(stalls: dict[str, tuple[str, int, str, float]]) -> AbortError:
     return AbortError(node, step, reason)
 
 
+def _reached(board: _Board, e: AbortError) -> int:
+    """The step at which a process the launcher saw fail stopped the run: a role's last state sample,
+    or for another process (the recorder) the step every role had reached."""
+    with board.lock:
+        if e.node in board.last_step:
+            return board.last_step[e.node]
+        if board.last_step:
+            return min(board.last_step.get(r, 0) for r in board.states)
+    return e.step
+
+
 def _check_external(board: _Board, external: Callable[[], AbortError | None] | None) -> None:
     if external is not None:
         e = external()
         if e is not None:
-            board.fail(AbortError(e.node, board.last_step.get(e.node, e.step), e.reason))
+            board.fail(AbortError(e.node, _reached(board, e), e.reason))
     if board.abort is not None:
         raise board.abort
 

@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from hybridlab.errors import RunError
 from hybridlab.nodes.actuator import ActuatorNode
 from hybridlab.nodes.base import Rows, StepNode
 from hybridlab.nodes.config import RunConfig
@@ -39,7 +40,10 @@ def run_inprocess(config: RunConfig) -> Trajectory:
     samples: dict[str, list[np.ndarray]] = {n.role: [n.state()] for n in nodes}
     for k in range(config.steps):
         for i, node in stages:
-            mailbox.update(node.step_stage(k, i, {s: mailbox[s] for s in node.stage_inputs(i)}))
+            try:
+                mailbox.update(node.step_stage(k, i, {s: mailbox[s] for s in node.stage_inputs(i)}))
+            except RunError as e:  # named as the shell names it: the role and the step it could not compute
+                raise RunError(f"{node.role} at step {k + 1}: {e}") from None
         if (k + 1) % every == 0:
             for n in nodes:
                 samples[n.role].append(n.state())

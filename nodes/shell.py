@@ -429,8 +429,8 @@ def _schedule(
             watch.progress = monotonic()
             try:
                 rows = step_stage(k, i, rows_in)
-            except RunError as e:  # e.g. a diverged state: the whole run stops, this node named
-                raise AbortError(role, k, str(e)) from None
+            except RunError as e:  # e.g. a diverged state: the whole run stops, this node named at
+                raise AbortError(role, k + 1, str(e)) from None  # the step it could not compute
             if pace and i == stages[0][0]:
                 lag = start + (k + 1) * config.dt - time.perf_counter()
                 if lag > 0:

@@ -197,7 +197,7 @@ class SubstructureNode(StepNode):
         self._remember_model()
         self._remember(inputs)
         if not math.isfinite(sum(self.y.tolist())):  # inf or nan anywhere (cheaper than a numpy reduction)
-            raise RunError(f"{self.role}: the state became non-finite at step {k + 1}")
+            raise RunError("the state became non-finite")  # the shell names the role and step k + 1
         self._interlocks(k)
         return self._outputs()
 

@@ -111,39 +111,124 @@ def step_signals(
 @dataclass(frozen=True)
 class RecordedTrajectory(Trajectory):
     """A Trajectory read from a recording, with what only the recording has: the command and achieved
-    pose of every cut joint at every step (JointSignals), for `hybridlab.run_command.summary`."""
+    pose of every cut joint at every step (JointSignals), for `hybridlab.run_command.summary`.
+
+    A partial recording (a run aborted by an interlock or a dead node, a salvaged file) gives the
+    states from step 0 up to `steps`, the last step whose state sample every role recorded; `missing`
+    says in one line each what the recording lacks, `abort` is the run's recorded verdict (or None)."""
 
     signals: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    steps: int = 0
+    missing: tuple[str, ...] = ()
+    abort: msg.Abort | None = None
+
+    @property
+    def complete(self) -> bool:
+        return self.steps == self.config.steps
+
+
+def recorded_abort(rec: Recording) -> msg.Abort | None:
+    """The run's abort verdict: the coordinator's Abort message (else the first one recorded, else the
+    recorder's "abort" metadata record); None for a run that was not aborted."""
+    aborts = [m.message for m in rec.order if isinstance(m.message, msg.Abort)]
+    verdict = [a for a in aborts if a.reporter == "coordinator"]
+    if verdict or aborts:
+        return (verdict or aborts)[0]
+    md = rec.metadata.get("abort")
+    if md:
+        try:
+            step = int(md.get("step", "0"))
+            t = float(md.get("t", "nan"))
+        except ValueError:
+            step, t = 0, float("nan")
+        who = (md.get("reporter", ""), md.get("node", ""), md.get("reason", ""))
+        return msg.Abort(rec.run_id, step, t, *who)
+    return None
+
+
+def _prefix(steps: Any, every: int, n: int) -> int:
+    """How many of the samples 0, every, 2 every, ... (at most n) are all in `steps`."""
+    k = 0
+    while k < n and k * every in steps:
+        k += 1
+    return k
 
 
 def trajectory_from_recording(rec: Recording) -> RecordedTrajectory:
     """The run's Trajectory from its recorded NodeState messages, exactly as the coordinator builds it,
     with the per-step interface signals (`step_signals`).
 
-    Its states equal the live run's bit for bit; wall_time is the longest wall time a node reported in
-    its Done. ConfigError naming the file if the configuration or a state sample is missing.
+    For a complete recording its states equal the live run's bit for bit; a partial one gives the
+    states up to the last step that every role recorded, and says what is missing and why (the
+    recorded abort, a salvaged file). wall_time is the longest wall time a node reported in its Done,
+    overruns the most any node reported. ConfigError naming the file if the configuration is missing
+    or a role has not even its step-0 state sample (then there is nothing to analyse).
     """
     from hybridlab.nodes.plan import plan_of
 
     config = rec.config()
     every = config.state_every
     n = config.steps // every + 1
-    states: dict[str, np.ndarray] = {}
-    for role in plan_of(config.system).roles:
-        got = _states(rec, config, role)
-        missing = [k for k in range(0, n * every, every) if k not in got]
-        if missing:
-            raise ConfigError(
-                f"{rec.path}: {len(missing)} of {n} state samples of {role} are missing "
-                f"(first at step {missing[0]}){_truncated(rec)}"
-            )
-        states[role] = np.array([got[k] for k in range(0, n * every, every)])
-    walls = [m.message.wall_time for m in rec.order if isinstance(m.message, msg.Done)]
+    got = {role: _states(rec, config, role) for role in plan_of(config.system).roles}
+    have = {role: _prefix(g, every, n) for role, g in got.items()}
+    m = min(have.values())
+    abort = recorded_abort(rec)
+    why = f"; the run was aborted at step {abort.step}: {abort.node}: {abort.reason}" if abort else ""
+    if m == 0:
+        role = min(have, key=lambda r: have[r])
+        raise ConfigError(
+            f"{rec.path}: no state sample of {role} at step 0, nothing to analyse{why}{_truncated(rec)}"
+        )
+    missing = []
+    if m < n:
+        last = (m - 1) * every
+        short = sorted(r for r, h in have.items() if h == m)
+        missing.append(
+            f"partial recording: states to step {last} of {config.steps} (t = {config.t(last):g} of "
+            f"{config.duration:g} s; {m} of {n} samples, {', '.join(short)} the first to stop){why}"
+            f"{_truncated(rec)}; the norms and criteria are over t = 0..{config.t(last):g} s"
+        )
+        for role, g in got.items():
+            later = sorted(k for k in g if k > last)
+            if later:
+                missing.append(
+                    f"{len(later)} later state samples of {role} (steps {later[0]}..{later[-1]}) are left out"
+                )
+    states = {role: np.array([g[k] for k in range(0, m * every, every)]) for role, g in got.items()}
+    walls = [x.message.wall_time for x in rec.order if isinstance(x.message, msg.Done)]
+    overruns = [x.message.overruns for x in rec.order if isinstance(x.message, msg.Done)]
     wall = max(walls) if walls else 0.0
     if not wall > 0:
-        span = [m.log_time for m in rec.order]
+        span = [x.log_time for x in rec.order]
         wall = max(1e-9, (max(span) - min(span)) * 1e-9) if span else 1e-9
-    return RecordedTrajectory(config, np.arange(n) * config.dt_out, states, wall, signals=step_signals(rec))
+    return RecordedTrajectory(
+        config,
+        np.arange(m) * config.dt_out,
+        states,
+        wall,
+        max(overruns, default=0),
+        signals=step_signals(rec),
+        steps=(m - 1) * every,
+        missing=tuple(missing),
+        abort=abort,
+    )
+
+
+def lockstep_digest(rec: Recording) -> tuple[str, int]:
+    """(SHA-256 hex, count) of every lockstep payload (Command, Achieved, MeasuredForce, NodeState) by
+    key and step: what two runs of one configuration and one noise seed share byte for byte. The wall
+    clock (log and publish times, Hello's session ids, Done's wall time, the metadata) is left out."""
+    import hashlib
+
+    lockstep = (*SIGNAL_KINDS, "state")
+    items = sorted(
+        (x.topic, x.step, x.data) for x in rec.order if x.message is not None and x.kind in lockstep
+    )
+    h = hashlib.sha256()
+    for topic, step, data in items:
+        h.update(f"{topic}\0{step}\0{len(data)}\0".encode())
+        h.update(data)
+    return h.hexdigest(), len(items)
 
 
 # ---- re-publication ----
@@ -253,30 +338,45 @@ class Mismatch:
 
 @dataclass
 class SubstituteReport:
-    """Whether a role re-run live against the recording reproduced its recorded outputs bit for bit."""
+    """Whether a role re-run live against the recording reproduced its recorded outputs bit for bit.
+
+    For a partial recording the re-run covers `steps` of the run's `run_steps`: as far as the recorded
+    inputs go. `abort` is the recorded abort the re-run reproduced (the same node failing at the same
+    step with the same reason), `not_compared` the outputs it produced past the recording's end."""
 
     role: str
     steps: int
+    run_steps: int = 0
     outputs: int = 0  # output messages compared
     states: int = 0  # state samples compared
     differing: int = 0
     mismatches: list[Mismatch] = field(default_factory=list)  # the first few
     seconds: float = 0.0
+    abort: str = ""
+    not_compared: int = 0
 
     @property
     def matches(self) -> bool:
-        return self.differing == 0 and self.outputs > 0
+        return self.differing == 0 and (self.outputs > 0 or bool(self.abort))
 
     def line(self) -> str:
+        part = (
+            ""
+            if self.steps >= self.run_steps
+            else f" (the recording's inputs end at step {self.steps} of {self.run_steps})"
+        )
         head = (
-            f"substitute {self.role}: re-ran {self.steps} steps against the recording, compared "
+            f"substitute {self.role}: re-ran {self.steps} steps against the recording{part}, compared "
             f"{self.outputs} output messages and {self.states} state samples"
         )
+        tail = f"; reproduced the recorded abort: {self.abort}" if self.abort else ""
+        if self.not_compared:
+            tail += f"; {self.not_compared} outputs past the recording's end not compared"
         if self.matches:
-            return f"{head}: all match bit for bit ({self.seconds:.2f} s)"
+            return f"{head}: all match bit for bit ({self.seconds:.2f} s){tail}"
         first = self.mismatches[0] if self.mismatches else None
         where = f"; first: {first.what} at step {first.step}: {first.detail}" if first else ""
-        return f"{head}: {self.differing} differ{where}"
+        return f"{head}: {self.differing} differ{where}{tail}"
 
 
 def _bit_equal(a: np.ndarray, b: np.ndarray) -> bool:
@@ -299,8 +399,10 @@ MAX_MISMATCHES = 10
 def substitute(rec: Recording, role: str) -> SubstituteReport:
     """Re-run `role` in-process against the recorded messages of the others; compare with its recording.
 
-    Every output message of the role (steps 0..N) and every state sample must equal the recorded ones
-    bit for bit. ConfigError for an unknown role or a recording that lacks an input or output.
+    Every output message of the role and every state sample it recorded must equal the re-run's bit for
+    bit. A partial recording (aborted run, salvaged file) is re-run as far as its recorded inputs go;
+    where the recorded run was aborted by this role, the re-run must fail at the same step for the same
+    reason. ConfigError for an unknown role, or a recording without the step-0 inputs of the role.
     """
     from hybridlab.nodes.inprocess import make_node
     from hybridlab.nodes.plan import plan_of
@@ -310,31 +412,36 @@ def substitute(rec: Recording, role: str) -> SubstituteReport:
     if role not in roles:
         raise ConfigError(f"role {role!r} is not in {config.system} (expected one of {', '.join(roles)})")
     node = make_node(config, role)
-    run, steps = config.run_id, config.steps
+    run = config.run_id
 
     def rows_of(signal: Any) -> dict[int, np.ndarray]:
         key = keys.signal(run, signal.producer, signal.consumer, signal.kind)
-        got = {m.message.step: np.asarray(m.message.values) for m in rec.on(key)}  # type: ignore[union-attr]
-        missing = [k for k in range(steps + 1) if k not in got]
-        if missing:
-            raise ConfigError(
-                f"{rec.path}: {len(missing)} of {steps + 1} messages on {key} are missing "
-                f"(first at step {missing[0]}){_truncated(rec)}"
-            )
-        return got
+        return {m.message.step: np.asarray(m.message.values) for m in rec.on(key)}  # type: ignore[union-attr]
 
     inputs = {s: rows_of(s) for s in node.inputs}
     outputs = {s: rows_of(s) for s in node.outputs}
+    # step k -> k+1 needs a lagged input's step k and any other input's step k + 1
+    reach = [_prefix(got, 1, config.steps + 1) - (0 if s.lagged else 1) for s, got in inputs.items()]
+    steps = min([config.steps, *reach])
+    if steps < 0 or any(0 not in got for got in inputs.values()):
+        absent = [keys.signal(run, s.producer, s.consumer, s.kind) for s, g in inputs.items() if 0 not in g]
+        raise ConfigError(
+            f"{rec.path}: the recording has no step-0 message on {', '.join(absent) or 'an input'} of "
+            f"{role}: nothing to re-run{_truncated(rec)}"
+        )
     names = {s: keys.signal(run, s.producer, s.consumer, s.kind) for s in node.outputs}
     state_key = keys.state(run, role)
     states = _states(rec, config, role)
-    report = SubstituteReport(role, steps)
+    report = SubstituteReport(role, steps, config.steps)
+    abort = recorded_abort(rec)
 
     def differ(what: str, k: int, detail: str) -> None:
         report.differing += 1
         if len(report.mismatches) < MAX_MISMATCHES:
             report.mismatches.append(Mismatch(what, k, detail))
 
+    last_output = {s: max(got, default=-1) for s, got in outputs.items()}
+    last_state = max(states, default=-1)
     produced: set[tuple[Any, int]] = set()
     started = time.perf_counter()
     try:
@@ -344,20 +451,30 @@ def substitute(rec: Recording, role: str) -> SubstituteReport:
                     differ(str(s), k, "an output the recording does not have")
                     continue
                 produced.add((s, k))
+                if k not in outputs[s]:
+                    if k > last_output[s]:
+                        report.not_compared += 1
+                    else:
+                        differ(names[s], k, "produced but missing from the recording")
+                    continue
                 report.outputs += 1
                 if not _bit_equal(values, outputs[s][k]):
                     differ(names[s], k, _detail(values, outputs[s][k]))
-            if last and k % config.state_every == 0:
+            if last and k % config.state_every == 0 and k <= last_state:
                 report.states += 1
                 if k not in states:
                     differ(state_key, k, "state sample missing from the recording")
                 elif not _bit_equal(node.state(), states[k]):
                     differ(state_key, k, _detail(node.state(), states[k]))
     except RunError as e:
-        raise RunError(f"substitute {role} failed: {e}") from None
-    for s in outputs:
-        for k in range(steps + 1):
-            if (s, k) not in produced:
+        failed = len({k for _, k in produced}) - 1  # the step the re-run failed to complete
+        if abort is None or abort.node != role or abort.reason != str(e):
+            raise RunError(f"substitute {role} failed after step {failed}: {e}") from None
+        report.abort = f"{role} at step {abort.step}: {abort.reason}"
+        steps = report.steps = failed
+    for s, got in outputs.items():
+        for k in sorted(got):
+            if k <= steps and (s, k) not in produced:
                 differ(names[s], k, "recorded but not produced by the re-run")
     report.seconds = time.perf_counter() - started
     return report
@@ -376,7 +493,9 @@ __all__ = [
     "SignalSeries",
     "SubstituteReport",
     "lockstep_against",
+    "lockstep_digest",
     "publish",
+    "recorded_abort",
     "recorded_summary",
     "signal_series",
     "step_signals",
