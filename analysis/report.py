@@ -20,13 +20,15 @@ from typing import Any
 import numpy as np
 
 from hybridlab.analysis.figures import NORM_FIGURES, load_spectra
-from hybridlab.analysis.sweep import NORMS, SweepConfig, SweepOutcome
+from hybridlab.analysis.sweep import EXTRA, NORMS, SweepConfig, SweepOutcome
 
 HYBRIDS = ("HS1", "HS2", "HS3")
 SPIKE_AT = (1.75, 5.4)
 SPIKE_HALF_WIDTH = 0.25  # Omega within this of 1.75 or 5.4 is "near" (and left out of the trend check)
 SPIKE_RATIO = 2.0  # a point this many times its neighbours' median is a spike
 Rows = list[dict[str, Any]]
+#: every norm column of norms.csv: those of the first (or only) interface, then HS3's second (boom)
+ALL_NORMS = (*NORMS, *EXTRA)
 
 
 @dataclass(frozen=True)
@@ -104,10 +106,10 @@ def _both(rows: Rows, check: Callable[[Rows], tuple[str, str]]) -> tuple[str, st
 
 def _bound(system: str, bound: float) -> Callable[[Rows], tuple[str, str]]:
     def check(rows: Rows) -> tuple[str, str]:
-        m = _max(rows, system, NORMS)
+        m = _max(rows, system, ALL_NORMS)  # every interface: HS3's boom pivot too
         if m is None:
             return "not tested", f"no {system} runs."
-        above = {c: sum(v > bound for _, v in _vals(rows, system, c)) for c in NORMS}
+        above = {c: sum(v > bound for _, v in _vals(rows, system, c)) for c in ALL_NORMS}
         n_pts = len(_vals(rows, system, "E_s^WS"))
         listed = ", ".join(f"{c} {n}" for c, n in above.items() if n) or "none"
         verdict = "reproduced" if m[0] <= bound else "not reproduced"
@@ -195,7 +197,7 @@ def _trend(rows: Rows) -> tuple[str, str]:
     rows = _away_from_spikes(rows)
     rho: dict[tuple[str, str], float] = {}
     for s in HYBRIDS:
-        for c in NORMS:
+        for c in ALL_NORMS:
             v = _vals(rows, s, c)
             rho[s, c] = _spearman([w for w, _ in v], [x for _, x in v])
     finite = {k: r for k, r in rho.items() if math.isfinite(r)}
@@ -243,7 +245,7 @@ def _spikes(rows: Rows) -> tuple[str, str]:
     elsewhere: list[float] = []
     n = 0
     for s in HYBRIDS:
-        for c in NORMS:
+        for c in ALL_NORMS:
             sp = spikes(rows, s, c)
             if not _vals(rows, s, c):
                 continue
@@ -254,12 +256,12 @@ def _spikes(rows: Rows) -> tuple[str, str]:
     if n == 0:
         return "not tested", "no hybrid runs."
     flagged = {r["Omega"] for r in rows if r.get("rs_regime") in ("sensitive", "chaotic")}
-    spike_ws = {w for s in HYBRIDS for c in NORMS for w in spikes(rows, s, c)}
+    spike_ws = {w for s in HYBRIDS for c in ALL_NORMS for w in spikes(rows, s, c)}
     both = all(k >= n / 2 for k in near.values())
     one = any(k >= n / 2 for k in near.values())
     common = sorted({round(w, 4) for w in elsewhere}, key=lambda w: -elsewhere.count(w))[:8]
     return ("reproduced" if both else "partly reproduced" if one else "not reproduced"), (
-        f"of {n} curves (3 systems x 8 norms), {near[1.75]} have a spike (>= {SPIKE_RATIO:g} x the median of"
+        f"of {n} curves (every norm at every interface of the 3 systems), {near[1.75]} have a spike (>= {SPIKE_RATIO:g} x the median of"
         f" the 6 neighbours) within {SPIKE_HALF_WIDTH} of 1.75 and {near[5.4]} within {SPIKE_HALF_WIDTH}"
         f" of 5.4; spikes elsewhere: {len(elsewhere)}"
         + (f", most often at Omega = {', '.join(f'{w:g}' for w in sorted(common))}." if common else ".")

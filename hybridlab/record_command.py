@@ -131,6 +131,8 @@ def replay_command(args: argparse.Namespace) -> int:
         a = traj.abort
         print(f"recording: the run was aborted at step {a.step}: {a.node}: {a.reason}")
         return EXIT_ABORTED
+    if not traj.complete:
+        return EXIT_ABORTED  # the run ended before its last step, though the file names no abort
     return EXIT_ABORTED if result.diverged else 0
 
 

@@ -393,9 +393,8 @@ def _x_footnote(rs: Solution, cuts: tuple[object, ...]) -> list[str]:
         level, motion = float(np.sqrt(np.mean(x**2))), float(np.sqrt(np.mean((x - x[0]) ** 2)))
         if motion > 0 and level > 10 * motion:
             out.append(
-                f"  E^HI_x, E^HS_x[{j}] divide by the RS pose x itself (RMS {level:.3g} m, Eqs. 164-165), "
-                f"J4, J5 of {j}.x by its motion from t = 0 (RMS {motion:.3g} m): the same error reads "
-                f"{level / motion:.3g} times smaller in E^HI_x"
+                f"  E^HI_x, E^HS_x[{j}] are relative to the pose x (RMS {level:.3g} m, Eqs. 164-165), J4, J5"
+                f" of {j}.x to its motion from t = 0 (RMS {motion:.2g} m): {level / motion:.2g} times apart"
             )
     return out
 

@@ -183,9 +183,10 @@ def trajectory_from_recording(rec: Recording) -> RecordedTrajectory:
     if m < n:
         last = (m - 1) * every
         short = sorted(r for r, h in have.items() if h == m)
+        first = f", {', '.join(short)} the first to stop" if len(short) < len(have) else ""
         missing.append(
             f"partial recording: states to step {last} of {config.steps} (t = {config.t(last):g} of "
-            f"{config.duration:g} s; {m} of {n} samples, {', '.join(short)} the first to stop){why}"
+            f"{config.duration:g} s; {m} of {n} samples{first}){why}"
             f"{_truncated(rec)}; the norms and criteria are over t = 0..{config.t(last):g} s"
         )
         for role, g in got.items():

@@ -236,7 +236,8 @@ def test_hybridlab_run_and_replay_print_the_same_summary(
     start = next(i for i, ln in enumerate(live) if ln.startswith("steps"))
     end = next(i for i, ln in enumerate(live) if ln.startswith("saved"))
     timeless = [ln for ln in live[start:end] if not ln.startswith(("wall", "real"))]
-    assert timeless == [ln for ln in replayed[1:] if not ln.startswith(("wall", "real"))]
+    # the replay's own lines about the file (its lockstep digest) start with "recording:"
+    assert timeless == [ln for ln in replayed[1:] if not ln.startswith(("wall", "real", "recording:"))]
     table = _criteria_table("\n".join(timeless))
     assert len(table) == 4 and not any("n/a" in row for row in table)
 
