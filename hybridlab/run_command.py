@@ -20,6 +20,7 @@ from hybridlab.nodes.config import RunConfig, new_run_id
 if TYPE_CHECKING:
     from hybridlab.analysis.criteria import JointSignals
     from hybridlab.analysis.monolithic import Solution
+    from hybridlab.nodes.base import StepNode
 
 EXIT_ABORTED = 3
 
@@ -82,17 +83,19 @@ def node_command(args: argparse.Namespace) -> int:
         )
         print(f"run {config.run_id}: {config.steps} steps, wall {traj.wall_time:.2f} s", flush=True)
         return 0
-    node = make_node(config, args.role)
+    def build() -> StepNode:  # after the session is up, so the role is seen starting meanwhile
+        return make_node(config, args.role)
+
     try:
         profile = os.environ.get("HYBRIDLAB_PROFILE")  # a directory: write ROLE.prof (cProfile) there
         if profile:
             import cProfile
 
             with cProfile.Profile() as prof:
-                rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, node)
+                rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, build, args.role)
             prof.dump_stats(str(Path(profile) / f"{args.role}.prof"))
         else:
-            rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, node)
+            rep = run_node(_zenoh_conf(args.mode, args.listen, args.connect), config, build, args.role)
     except AbortError as e:
         log(args.role, f"aborted: {e}")
         return EXIT_ABORTED
@@ -129,10 +132,13 @@ class _Bar:
     def __init__(self, config: RunConfig) -> None:
         self.config, self.start, self.tty = config, time.monotonic(), sys.stderr.isatty()
         self.last_decile = -1
+        self.stepping: float | None = None  # when step 0 was reported
 
     def __call__(self, step: int, t: float) -> None:
+        if self.stepping is None:  # the time left is estimated from the steps' own rate
+            self.stepping = time.monotonic()
         frac = step / max(1, self.config.steps)
-        el = time.monotonic() - self.start
+        el = time.monotonic() - self.stepping
         left = f"{el * (1 - frac) / frac:.1f} s left" if frac > 0 else "starting"
         if self.tty:
             bar = "#" * int(30 * frac)
@@ -147,6 +153,12 @@ class _Bar:
                 f"progress: step {step}/{self.config.steps} (t = {t:.3f} s), {left}",
                 file=sys.stderr,
             )
+
+    def status(self, text: str) -> None:
+        """A line saying what the run waits for before its first step (compiling, roles starting)."""
+        if text:
+            el = time.monotonic() - self.start
+            print(f"{chr(13) if self.tty else ''}[{el:6.1f} s] {text}", file=sys.stderr, flush=True)
 
     def close(self) -> None:
         if self.tty:
@@ -200,10 +212,46 @@ def linear_summary(config: RunConfig, traj: object) -> list[str]:
     ]
 
 
+class _References:
+    """The monolithic solutions a run's summary compares with (its system and RS), solved in a thread
+    while the distributed run goes: the lab roles step on their own CPU, and on a first run the
+    solver's compilation then overlaps the run instead of following it."""
+
+    def __init__(self, config: RunConfig) -> None:
+        self.config = config
+        self.result: tuple[Solution, Solution | None] | None = None
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._solve, name="monolithic-references", daemon=True)
+        if config.structure is None:
+            self.thread.start()
+
+    def _solve(self) -> None:
+        from hybridlab.analysis.monolithic import SolverOptions, simulate
+
+        c = self.config
+        opts = SolverOptions(dt_out=c.dt_out)
+        try:
+            mono = simulate(c.system, c.params, duration=c.duration, options=opts)
+            rs = simulate("RS", c.params, duration=c.duration, options=opts) if c.system != "RS" else None
+            self.result = (mono, rs)
+        except BaseException as e:  # re-raised by get(), in the entry point's thread
+            self.error = e
+
+    def get(self) -> tuple[Solution, Solution | None] | None:
+        """The (system, RS) solutions, waiting for them; None for a structure that has none."""
+        if not self.thread.is_alive() and self.result is None and self.error is None:
+            return None
+        self.thread.join()
+        if self.error is not None:
+            raise self.error
+        return self.result
+
+
 def run_command(args: argparse.Namespace) -> int:
     from hybridlab.nodes.launcher import launch
 
     config = config_from_args(args)
+    references = _References(config)
     bar = _Bar(config)
     print(
         f"run {config.run_id}: {config.system}, Omega = {config.params.excitation.Omega}, "
@@ -223,6 +271,7 @@ def run_command(args: argparse.Namespace) -> int:
             progress=bar,
             record=not args.no_record,
             on_samples=live.push if live is not None else None,
+            status=bar.status,
         )
     except AbortError as e:
         if live is not None:
@@ -235,20 +284,12 @@ def run_command(args: argparse.Namespace) -> int:
         live.close()
     traj = res.trajectory
     mcap = res.run_dir / "run.mcap"
-    print(summary(config, traj, _recorded_signals(mcap)))
+    if references.thread.is_alive():
+        print("computing the monolithic references (the first run also compiles the solver)", file=sys.stderr)
+    print(summary(config, traj, traj.signals, references.get()))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))
     return 0
-
-
-def _recorded_signals(mcap: Path) -> JointSignals | None:
-    """The per-step command and achieved poses of a run's recording (None without one)."""
-    if not mcap.exists():
-        return None
-    from hybridlab.recorder.reader import read_run
-    from hybridlab.recorder.replay import step_signals
-
-    return step_signals(read_run(mcap))
 
 
 def _criteria_lines(
@@ -278,17 +319,23 @@ def _criteria_lines(
             lines.append(row(f"{j}.{q} [{UNITS[q]}]", [j1, j2, j3, j4, j5, ti]))
     lines += [
         "  J1: delay of achieved behind command; J2, J3: RMS, peak tracking error, from the pose at t = 0"
-        + ("" if signals is not None else " (J1-J3, TI need the run's recording)"),
+        + ("" if signals else " (J1-J3, TI need the per-step messages: n/a here)"),
         "  J4, J5: RMS, peak error of the P-side pose vs RS; TI: tracking indicator [unit^2] (> 0: lag)",
     ]
     return lines
 
 
-def summary(config: RunConfig, traj: object, signals: JointSignals | None = None) -> str:
+def summary(
+    config: RunConfig,
+    traj: object,
+    signals: JointSignals | None = None,
+    references: tuple[Solution, Solution | None] | None = None,
+) -> str:
     """Steps, wall time, real-time factor, the paper's norms against monolithic RS, the emulator's
     difference to the monolithic solution of the same system, and the benchmark criteria J1-J5 and TI per
     actuator channel. `signals`: the per-step command and achieved poses of every cut joint (a recording's,
-    `hybridlab.recorder.replay.step_signals`); by default those a trajectory read from a recording carries."""
+    `hybridlab.recorder.replay.step_signals`); by default those the trajectory carries. `references`:
+    the monolithic solutions of the system and of RS, if already solved (else they are solved here)."""
     from hybridlab.analysis.monolithic import SolverOptions, simulate
     from hybridlab.analysis.norms import error_norms
     from hybridlab.nodes.trajectory import Trajectory
@@ -307,12 +354,14 @@ def summary(config: RunConfig, traj: object, signals: JointSignals | None = None
         lines.append(f"overruns         {traj.overruns} of {config.steps} steps missed the wall clock")
     if config.structure is not None:
         return "\n".join(lines + linear_summary(config, traj))
-    mono = simulate(config.system, config.params, duration=config.duration, options=opts)
+    if references is None:
+        references = (simulate(config.system, config.params, duration=config.duration, options=opts), None)
+    mono = references[0]
     a, b = sol.state_vector(), mono.state_vector()
     diff = float(np.sqrt(np.sum((a - b) ** 2) / np.sum(b**2)))
     lines.append(f"emulator vs monolithic {config.system}: relative L2 state difference {diff:.3e}")
     if config.system != "RS":
-        rs = simulate("RS", config.params, duration=config.duration, options=opts)
+        rs = references[1] or simulate("RS", config.params, duration=config.duration, options=opts)
         norms = error_norms(rs, sol).final()
         mono_norms = error_norms(rs, mono).final()
         lines.append(f"{'error norm':<22}{'distributed':>14}{'monolithic':>14}")

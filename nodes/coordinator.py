@@ -23,6 +23,7 @@ from hybridlab.interface.transport import declare_publisher
 from hybridlab.nodes.config import RunConfig
 from hybridlab.nodes.plan import plan_of
 from hybridlab.nodes.shell import STALL
+from hybridlab.nodes.signals import InterfaceSignals
 from hybridlab.nodes.trajectory import Trajectory
 
 ROLE = "coordinator"
@@ -31,6 +32,7 @@ START_REPEAT = 0.1  # s between repeats of Start until every role has begun
 LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
 Progress = Callable[[int, float], None]
 Samples = Callable[[list[int], dict[str, list[np.ndarray]]], None]  # steps, role -> state at each step
+Status = Callable[[str], None]  # a line saying what the run waits for
 
 
 @dataclass
@@ -63,6 +65,7 @@ def run_coordinator(
     on_abort: Callable[[AbortError], None] | None = None,
     listeners: tuple[str, ...] = (),
     on_samples: Samples | None = None,
+    status: Status | None = None,
 ) -> Trajectory:
     """Coordinate one run; returns the sampled trajectory or raises AbortError naming node and step.
 
@@ -119,12 +122,27 @@ def run_coordinator(
             role = str(sample.key_expr).rsplit("/", 1)[-1]
             if sample.kind == zenoh.SampleKind.PUT:
                 board.alive.add(role)
-            elif role in roles:
-                board.lost[role] = time.monotonic()
-                board.changed.set()
+                board.lost.pop(role, None)
+            else:
+                board.alive.discard(role)
+                if role in roles:
+                    board.lost[role] = time.monotonic()
+            board.changed.set()
+
+        signals = InterfaceSignals(config)
+
+        def on_log(sample: zenoh.Sample) -> None:
+            try:
+                batch = codec.decode("batch", sample.payload.to_bytes())
+            except CodecError:
+                return
+            if isinstance(batch, msg.Batch):
+                with board.lock:
+                    signals.add_batch(batch)
 
         subs = [
             session.declare_subscriber(keys.control_all(run), on_control),
+            session.declare_subscriber(keys.log_all(run), on_log),
             session.declare_subscriber(f"hybridlab/{run}/state/*", on_state),
             session.liveliness().declare_subscriber(keys.alive_all(run), on_alive, history=True),
         ]
@@ -132,7 +150,7 @@ def run_coordinator(
         start_pub = declare_publisher(session, keys.control(run, "start"))
         abort_pub = declare_publisher(session, keys.control(run, "abort", ROLE))
         try:
-            _barrier(session, config, roles, board, peer_mode, external, listeners)
+            _barrier(session, config, roles, board, peer_mode, external, listeners, status)
             start = codec.encode(msg.Start(run_id=run, config_hash=config.hash(), roles=roles))
             start_pub.put(start)
             started = time.perf_counter()
@@ -152,7 +170,9 @@ def run_coordinator(
     n = config.steps // every + 1
     wanted = range(0, n * every, every)
     late = time.monotonic() + LOST_GRACE  # a Done may overtake its node's last state (another callback)
-    while time.monotonic() < late and any(k not in board.states[r] for r in roles for k in wanted):
+    while time.monotonic() < late and (
+        any(k not in board.states[r] for r in roles for k in wanted) or not signals.complete()
+    ):
         time.sleep(0.01)
     states = {}
     for r in roles:
@@ -162,7 +182,9 @@ def run_coordinator(
             raise AbortError(r, missing[0], f"{len(missing)} state samples never arrived")
         states[r] = np.array([got[k] for k in range(0, n * every, every)])
     overruns = max((d.overruns for d in board.done.values()), default=0)
-    return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns)
+    with board.lock:
+        joint_signals = signals.joint_signals()
+    return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns, joint_signals)
 
 
 def _culprit(stalls: dict[str, tuple[str, int, str, float]]) -> AbortError:
@@ -193,17 +215,36 @@ def _barrier(
     peer_mode: bool,
     external: Callable[[], AbortError | None] | None,
     listeners: tuple[str, ...] = (),
+    status: Status | None = None,
 ) -> None:
     """Wait for every role's Hello and for the liveliness token of every listener (the recorder); in
-    peer mode also until every node is linked to every other process (nodes, coordinator, listeners)."""
-    deadline = time.monotonic() + config.startup_timeout
+    peer mode also until every node is linked to every other process (nodes, coordinator, listeners).
+
+    A role whose token is up but whose Hello has not come is starting (loading or compiling its
+    equations): it is waited for as long as its token stays, however slow the machine. A role whose
+    token goes before its Hello died while starting (an abort after LOST_GRACE, as during the run); one
+    never seen at all is given up startup_timeout after the barrier began, and the links of a peer mesh
+    are given that long after the last Hello. `status` hears what the run waits for when that changes.
+    """
+    began = time.monotonic()
+    hellos_complete: float | None = None
     me = str(session.info.zid())
+    said = ""
     while True:
         _check_external(board, external)
+        now = time.monotonic()
         with board.lock:
             hellos = dict(board.hellos)
-        listening = all(r in board.alive for r in listeners)
+            alive = set(board.alive)
+            lost = dict(board.lost)
+        for r, when in lost.items():
+            if r not in hellos and r not in alive and now - when > LOST_GRACE:
+                raise AbortError(r, 0, "process lost while starting (liveliness token gone)")
+        listening = all(r in alive for r in listeners)
+        absent = [r for r in (*roles, *listeners) if r not in alive and r not in hellos]
+        starting = [r for r in roles if r in alive and r not in hellos]
         if len(hellos) == len(roles) and listening:
+            hellos_complete = hellos_complete or now
             zids = {h.zid for h in hellos.values()} | {me}
             others = len(roles) + len(listeners)  # the other nodes, the coordinator, the listeners
             linked = (not peer_mode) or all(
@@ -211,13 +252,28 @@ def _barrier(
             )
             if linked:
                 return
-        if time.monotonic() > deadline:
-            absent = [r for r in roles if r not in hellos] or [r for r in listeners if r not in board.alive]
-            if absent:
-                raise AbortError(absent[0], 0, f"never joined the run within {config.startup_timeout:g} s")
-            raise AbortError(roles[0], 0, f"not linked to every process within {config.startup_timeout:g} s")
+            if now - hellos_complete > config.startup_timeout:
+                raise AbortError(
+                    roles[0], 0, f"not linked to every process within {config.startup_timeout:g} s"
+                )
+        elif absent and now - began > config.startup_timeout:
+            raise AbortError(absent[0], 0, f"never joined the run within {config.startup_timeout:g} s")
+        text = _waiting_text(starting, absent)
+        if status is not None and text != said:
+            said = text
+            status(text)
         board.changed.wait(0.05)
         board.changed.clear()
+
+
+def _waiting_text(starting: list[str], absent: list[str]) -> str:
+    """What the start barrier waits for, in words ("" once only the links are missing)."""
+    parts = []
+    if starting:
+        parts.append(f"{', '.join(starting)} starting (loading the compiled equations)")
+    if absent:
+        parts.append(f"{', '.join(absent)} to join")
+    return "waiting for " + "; ".join(parts) if parts else ""
 
 
 def _watch(

@@ -28,8 +28,9 @@ from hybridlab.interface.transport import (
     unix_endpoint,
     zenoh_config,
 )
+from hybridlab.nodes import warmup
 from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.coordinator import Progress, Samples, run_coordinator
+from hybridlab.nodes.coordinator import Progress, Samples, Status, run_coordinator
 from hybridlab.nodes.plan import plan_of
 from hybridlab.nodes.shell import NODE_CPUS_ENV
 from hybridlab.nodes.trajectory import Trajectory
@@ -91,9 +92,18 @@ def launch(
     progress: Progress | None = None,
     record: bool = True,
     on_samples: Samples | None = None,
+    status: Status | None = None,
 ) -> LaunchResult:
     """Start every role of `config` as a process (and the MCAP recorder, writing run_dir/run.mcap),
-    coordinate the run, and end every process."""
+    coordinate the run, and end every process. The run's equations are compiled here first if numba's
+    cache does not hold them yet (`hybridlab.nodes.warmup`), so the roles only load them; `status`
+    hears what the launch waits for (compiling, roles starting)."""
+    if not warmup.is_compiled(config):
+        if status is not None:
+            status(f"compiling the {config.system} equations into numba's cache (first run only)")
+        took = warmup.compile_run(config)
+        if status is not None:
+            status(f"compiled in {took:.1f} s")
     run_dir = out / config.run_id
     config_path = run_dir / "config.json"
     config.save(config_path)
@@ -174,6 +184,7 @@ def launch(
             on_abort=on_abort,
             listeners=("recorder",) if record else (),
             on_samples=on_samples,
+            status=status,
         )
         codes = _reap(children)
         failed = {r: c for r, c in codes.items() if c != 0}

@@ -102,13 +102,30 @@ def log(role: str, text: str) -> None:
     print(f"[{role}] {text}", file=sys.stderr, flush=True)
 
 
-def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeReport:
-    """Run `node` for the whole of `config` on a zenoh session opened with `conf`."""
-    role, run = node.role, config.run_id
+def run_node(
+    conf: zenoh.Config, config: RunConfig, node: StepNode | Callable[[], StepNode], role: str | None = None
+) -> NodeReport:
+    """Run `node` for the whole of `config` on a zenoh session opened with `conf`.
+
+    `node` may be a function that builds it (with `role` named): the session is then opened and this
+    role's liveliness token declared first, so that while the node loads or compiles its equations the
+    others see it alive and starting, not absent.
+    """
+    role = node.role if isinstance(node, StepNode) else role
+    if role is None:
+        raise ConfigError("run_node: a node builder needs its role")
+    run = config.run_id
     watch = _Watch()
-    expected_peers = set(node.plan.roles) | {"coordinator"}
     _pin_to(os.environ.get(NODE_CPUS_ENV, ""))
     with zenoh.open(conf) as session:
+        token = session.liveliness().declare_token(keys.alive(run, role))
+        if not isinstance(node, StepNode):
+            try:
+                node = node()
+            except BaseException:
+                token.undeclare()
+                raise
+        expected_peers = set(node.plan.roles) | {"coordinator"}
         wake_key = keys.signal(run, "watchdog", role, "command")
         stepper = _Stepper(config, node, watch, wake_key)
         # the inbox: its callback steps the node (kept referenced by the stepper until the session closes)
@@ -153,7 +170,6 @@ def run_node(conf: zenoh.Config, config: RunConfig, node: StepNode) -> NodeRepor
 
         ctl = session.declare_subscriber(keys.control_all(run), on_control)
         live = session.liveliness().declare_subscriber(keys.alive_all(run), on_alive, history=True)
-        token = session.liveliness().declare_token(keys.alive(run, role))
         pubs = {
             s: declare_publisher(session, keys.signal(run, s.producer, s.consumer, s.kind))
             for s in node.outputs
@@ -495,23 +511,30 @@ def _lockstep(
     ctl_pub: dict[str, Any],
 ) -> NodeReport:
     role, run = node.role, config.run_id
-    # Handshake: Hello (repeated) until the coordinator's Start.
-    watch.deadline = config.startup_timeout
+    # Handshake: Hello (repeated) until the coordinator's Start. A peer whose liveliness token is up is
+    # alive, if still starting (loading or compiling its equations): it is waited for without a time
+    # limit, since a dead one's token goes (the watchdog's "process lost"). Only a peer never seen at
+    # all is given up on, startup_timeout after this node became ready.
+    watch.deadline = float("inf")
     watch.waiting_for = "coordinator"
-    ready_by = time.monotonic() + config.startup_timeout
+    absent_since = time.monotonic()
+
+    def give_up_on(peer: str, what: str) -> None:
+        nonlocal absent_since
+        if watch.abort is not None:
+            raise watch.abort
+        if peer in watch.alive:
+            absent_since = time.monotonic()
+        elif time.monotonic() - absent_since > config.startup_timeout:
+            raise AbortError(peer, 0, f"never joined the run within {config.startup_timeout:g} s ({what})")
+
     for s, pub in pubs.items():  # a put reaches only subscribers its publisher already knows
         while not is_matching(pub):
-            if watch.abort is not None:
-                raise watch.abort
-            if time.monotonic() > ready_by:
-                raise AbortError(
-                    s.consumer, 0, f"never subscribed to {s.kind} within {config.startup_timeout:g} s"
-                )
+            give_up_on(s.consumer, f"no subscriber to {s.kind}")
             time.sleep(0.002)
     zid = str(session.info.zid())
     while watch.start is None:
-        if watch.abort is not None:
-            raise watch.abort
+        give_up_on("coordinator", "no Start")
         hello = msg.Hello(
             run_id=run,
             role=role,

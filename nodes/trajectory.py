@@ -4,7 +4,7 @@ paper's error norms and every analysis of `hybridlab.analysis` apply to it uncha
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -22,6 +22,9 @@ class Trajectory:
     states: dict[str, np.ndarray]
     wall_time: float = 0.0
     overruns: int = 0  # steps that missed the wall clock in a --realtime run (0 otherwise)
+    #: per cut joint, the command and achieved pose (n, 3) at steps 0..n-1 (JointSignals), for the
+    #: criteria J1-J3 and TI; empty where the run's messages were not gathered (in process)
+    signals: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
 
     def solution(self) -> Solution:
         """The run as a `Solution` of its system (q, qd, actuator states) with every observable."""
