@@ -7,11 +7,11 @@ ENV PYTHONUNBUFFERED=1 \
 
 WORKDIR /src
 COPY . .
-RUN pip install . && rm -rf /src
+RUN pip install . && mkdir -p /opt/hybridlab && cp deploy/config.json /opt/hybridlab/config.json && rm -rf /src
 
-# Compile the HS1 node equations into numba's cache (in site-packages) now: a fresh container would
-# otherwise spend ~30 s compiling before its Hello, against the run's 60 s startup timeout.
-RUN python -c "from hybridlab.nodes.config import RunConfig; from hybridlab.nodes.inprocess import run_inprocess; run_inprocess(RunConfig(run_id='warm', system='HS1', duration=0.01))"
+# Fill numba's cache (in site-packages) with the compose run's equations and the monolithic solver now,
+# so that a fresh container loads them instead of compiling before its first step.
+RUN hybridlab compile --config /opt/hybridlab/config.json
 
 WORKDIR /data
 ENTRYPOINT ["hybridlab"]

@@ -246,6 +246,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_view_parser(sub)  # view
 
+    from hybridlab.compile_command import add_parser as add_compile_parser
+
+    add_compile_parser(sub)  # compile
+
     d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
     d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
     return ap
@@ -290,6 +294,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from hybridlab.view_command import view_command
 
             return view_command(args)
+        if args.command == "compile":
+            from hybridlab.compile_command import compile_command
+
+            return compile_command(args)
         from hybridlab.mechanics.derive import main as derive_main
 
         return derive_main(["--out", str(args.out)] if args.out else [])
