@@ -26,7 +26,7 @@ def add_parser(sub: Any) -> None:
     c.add_argument(
         "--systems",
         default="HS1",
-        help=f"comma-separated systems to compile for, of {', '.join(SYSTEMS)} (default HS1; not with --config)",
+        help=f"comma-separated systems, of {', '.join(SYSTEMS)} (default HS1; not with --config)",
     )
 
 

@@ -28,9 +28,10 @@ _STAMPS = "hybridlab-compiled"
 
 
 def _sources() -> list[Path]:
-    """Every Python module of the package (in a clone: its top-level packages beside `hybridlab/`)."""
+    """Every module of the packages that hold numba code (in a clone they sit beside `hybridlab/`)."""
     root = package_root()
-    dirs = [root.parent / d for d in ("mechanics", "nodes", "analysis")] + [root / d for d in ("mechanics", "nodes", "analysis")]
+    numba_code = ("mechanics", "nodes", "analysis")  # the folders with numba kernels
+    dirs = [root.parent / d for d in numba_code] + [root / d for d in numba_code]
     return sorted(p for d in dirs if d.is_dir() for p in d.rglob("*.py"))
 
 

@@ -10,7 +10,9 @@ import pytest
 from hybridlab import numba_cache
 
 
-def test_a_writable_source_tree_keeps_numbas_own_choice(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_writable_source_tree_keeps_numbas_own_choice(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     monkeypatch.setattr(numba_cache, "_source_dir", lambda name: tmp_path / name)
     for d in numba_cache._SOURCE_DIRS:
         (tmp_path / d).mkdir(parents=True, exist_ok=True)

@@ -21,7 +21,8 @@ def test_compile_run_stamps_the_cache_and_the_stamp_follows_the_run_kind(
     assert warmup.compile_run(hs1) > 0
     assert warmup.is_compiled(hs1)
     assert warmup.stamp_path(hs1).parent.parent == tmp_path
-    other_omega = RunConfig(run_id="x", system="HS1", duration=5.0, params=hs1.params.with_excitation(Omega=3.0))
+    omega = hs1.params.with_excitation(Omega=3.0)
+    other_omega = RunConfig(run_id="x", system="HS1", duration=5.0, params=omega)
     assert warmup.is_compiled(other_omega)  # the same kernels
     assert not warmup.is_compiled(RunConfig(run_id="y", system="HS2", duration=1.0))
     servo = RunConfig(run_id="z", system="HS1", lab=Lab(default=ChannelLab(actuator="servo-hydraulic")))
