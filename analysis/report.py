@@ -261,7 +261,8 @@ def _spikes(rows: Rows) -> tuple[str, str]:
     one = any(k >= n / 2 for k in near.values())
     common = sorted({round(w, 4) for w in elsewhere}, key=lambda w: -elsewhere.count(w))[:8]
     return ("reproduced" if both else "partly reproduced" if one else "not reproduced"), (
-        f"of {n} curves (every norm at every interface of the 3 systems), {near[1.75]} have a spike (>= {SPIKE_RATIO:g} x the median of"
+        f"of {n} curves (every norm at every interface of the 3 systems), {near[1.75]} have a spike"
+        f" (>= {SPIKE_RATIO:g} x the median of"
         f" the 6 neighbours) within {SPIKE_HALF_WIDTH} of 1.75 and {near[5.4]} within {SPIKE_HALF_WIDTH}"
         f" of 5.4; spikes elsewhere: {len(elsewhere)}"
         + (f", most often at Omega = {', '.join(f'{w:g}' for w in sorted(common))}." if common else ".")

@@ -110,14 +110,13 @@ def step_signals(
 
 @dataclass(frozen=True)
 class RecordedTrajectory(Trajectory):
-    """A Trajectory read from a recording, with what only the recording has: the command and achieved
-    pose of every cut joint at every step (JointSignals), for `hybridlab.run_command.summary`.
+    """A Trajectory read from a recording (with its per-step command and achieved poses, `signals`), for
+    `hybridlab.run_command.summary`.
 
     A partial recording (a run aborted by an interlock or a dead node, a salvaged file) gives the
     states from step 0 up to `steps`, the last step whose state sample every role recorded; `missing`
     says in one line each what the recording lacks, `abort` is the run's recorded verdict (or None)."""
 
-    signals: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     steps: int = 0
     missing: tuple[str, ...] = ()
     abort: msg.Abort | None = None
