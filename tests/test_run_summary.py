@@ -70,9 +70,7 @@ def test_a_completed_run_with_a_norm_above_one_under_a_lab_is_diverged() -> None
     why = divergence(lab, norms, mono, 0.3)
     assert why.startswith("E^HI_delta[base] = 90.5 (monolithic 0.11)") and "lab's imperfections" in why
     assert divergence(ideal, norms, mono, 0.3) == ""  # the ideal lab: the paper's own norm, not a divergence
-    assert (
-        divergence(lab, norms, {**mono, "E^HI_delta[base]": 1.3}, 0.3) == ""
-    )
+    assert divergence(lab, norms, {**mono, "E^HI_delta[base]": 1.3}, 0.3) == ""
     assert "not finite" in divergence(ideal, {**norms, "E_s^WS": math.nan}, mono, 0.3)
 
 
