@@ -193,7 +193,7 @@ def test_replay_reproduces_the_live_run_and_its_error_norms_exactly(
         values = [float(v) for v in row.split()[2:]]
         assert len(values) == 6 and all(np.isfinite(values)), row
         assert 0 < values[0] < 50, row  # J1: the PI actuator lags by milliseconds
-    assert "n/a" in _criteria_table(summary(live.config, ref))[1]  # no per-step signals: no J1-J3, TI
+    assert "n/a" in _criteria_table(summary(live.config, ref, {}))[1]  # no per-step signals: no J1-J3, TI
 
 
 def _criteria_table(text: str) -> list[str]:
