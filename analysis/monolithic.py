@@ -32,6 +32,25 @@ def stages_problems(stages: object) -> list[str]:
     return []
 
 
+#: The tightest tolerances the monolithic solver honours (paper-notes N18, measured by
+#: `benchmarks/bench_tolerance_floor.py`): below them the error estimate meets the rounding error of
+#: the stage equations, the steps multiply and the solution drifts away instead of closer.
+TOLERANCE_FLOOR = {"rtol": 1e-12, "atol": 1e-14}
+
+
+def tolerance_problems(rtol: float, atol: float) -> list[str]:
+    """A line for each tolerance below TOLERANCE_FLOOR (the commands refuse those, exit status 2); the
+    library itself solves at any tolerance, as scipy does, to measure the floor."""
+    return [
+        f"--{name} {v:g} is below {TOLERANCE_FLOOR[name]:g}, the tightest this solver can honour: below it"
+        " the error estimate meets the rounding error of the stage equations, the steps multiply and the"
+        " solution drifts away instead of closer (HS1 to t = 1000 at rtol 1e-13: 1.2e-4 from its rtol"
+        " 1e-11 and 1e-12 solutions; docs/paper-notes.md N18)"
+        for name, v in (("rtol", rtol), ("atol", atol))
+        if v < TOLERANCE_FLOOR[name]
+    ]
+
+
 @dataclass(frozen=True)
 class SolverOptions:
     """Accuracy and output of a monolithic solve. rtol/atol as in scipy.integrate.solve_ivp.

@@ -139,8 +139,12 @@ class RunSettings:
             for k, v in asdict(self).items()
             if k != "stages" and not (math.isfinite(v) and (v > 0 or (k == "amplitude" and v == 0)))
         ]
-        from hybridlab.analysis.monolithic import stages_problems  # (lazy, as everywhere in this module)
+        from hybridlab.analysis.monolithic import (  # (lazy, as everywhere in this module)
+            stages_problems,
+            tolerance_problems,
+        )
 
+        problems += tolerance_problems(self.rtol, self.atol)
         problems += stages_problems(self.stages)
         if problems:
             raise ConfigError(problems)

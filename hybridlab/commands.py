@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from hybridlab.analysis.modes import free_vibration_spectrum, linear_poles, spectrum_peaks
-from hybridlab.analysis.monolithic import Solution, SolverOptions, simulate
+from hybridlab.analysis.monolithic import Solution, SolverOptions, simulate, tolerance_problems
 from hybridlab.analysis.norms import error_norms
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
@@ -19,6 +19,9 @@ POLE_WARNING = 0.1
 
 
 def _options(args: argparse.Namespace) -> SolverOptions:
+    problems = tolerance_problems(args.rtol, args.atol)
+    if problems:
+        raise ConfigError(problems)
     return SolverOptions(rtol=args.rtol, atol=args.atol, dt_out=args.dt_out, stages=args.stages)
 
 
