@@ -208,7 +208,7 @@ def trajectory_from_recording(rec: Recording) -> RecordedTrajectory:
         wall,
         max(overruns, default=0),
         signals=step_signals(rec),
-        steps=(m - 1) * every,
+        steps=config.steps if m == n else (m - 1) * every,  # every sample there: the whole run
         missing=tuple(missing),
         abort=abort,
     )
