@@ -62,6 +62,9 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     if structure is not None and args.omega is not None:  # --omega drives the linear structure too
         from dataclasses import replace
 
+        from hybridlab.mechanics.linear import LinearStructure
+
+        assert isinstance(structure, LinearStructure)
         structure = replace(structure, Omega=args.omega)
     energy = args.max_kinetic_energy
     if energy is None and structure is None:
