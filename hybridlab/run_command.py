@@ -26,9 +26,9 @@ if TYPE_CHECKING:
 EXIT_ABORTED = 3  # an aborted run, and a completed one that diverged (`Summary.diverged`)
 DEFAULT_OMEGA = 1.75  # rad/s, the crane's ground frequency when --omega is not given
 #: `hybridlab run`'s default divergence guard, in units of `kinetic_energy_scale`: 1,430 J for the
-#: paper's crane, 20 times the largest kinetic energy of RS over Omega <= 10 (71 J at Omega = 7) and
-#: 30 times that of any node of HS1-HS3 in normal runs (46 J); HS1 with the ATS unlimited
-#: (`--ats-drift none`) reaches 3,300 J.
+#: paper's crane, 20 times the largest kinetic energy of RS at Omega = 1.75, 5.05, 7 and 10 over t = 300
+#: (71 J, at 7) and 30 times that of any node of HS1-HS3 at Omega = 1.75 to 9 over t = 20 (46 J); HS1
+#: with the ATS unlimited (`--ats-drift none`) passes it at t = 2.5 s (3,300 J by t = 20).
 KINETIC_ENERGY_GUARD = 2.0
 
 
