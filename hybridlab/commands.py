@@ -109,7 +109,7 @@ def modes_command(args: argparse.Namespace) -> int:
             )
         )
         return 0
-    print(f"{args.system}: oscillatory modes about static equilibrium")
+    print(f"{args.system}: linear modes about static equilibrium, the oscillatory ones (real poles apart)")
     print(f"  {'omega':>12} {'zeta':>10} {'omega_d':>12}  dominant")
     for m in modes:
         print(f"  {m.omega:12.5g} {m.zeta:10.4f} {m.omega_d:12.5g}  {m.dominant}")
