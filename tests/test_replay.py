@@ -6,6 +6,7 @@ bounded."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -72,8 +73,18 @@ def _run_and_kill(tmp: Path, run_id: str, victim: str, when: int, steps: int = 3
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait(10)
+            _end_children(tmp / run_id / "pids.json")
     reader.join(10)
     return Killed(tmp / run_id, proc.returncode, "".join(lines), at)
+
+
+def _end_children(pids_file: Path) -> None:
+    """SIGKILL the process group of every child the launcher wrote down (each its own group), if alive."""
+    if not pids_file.exists():
+        return
+    for pid in json.loads(pids_file.read_text()).values():
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(pid, signal.SIGKILL)
 
 
 @pytest.fixture(scope="module")
