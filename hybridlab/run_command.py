@@ -84,6 +84,9 @@ def node_command(args: argparse.Namespace) -> int:
         print(f"run {config.run_id}: {config.steps} steps, wall {traj.wall_time:.2f} s", flush=True)
         return 0
     def build() -> StepNode:  # after the session is up, so the role is seen starting meanwhile
+        from hybridlab.nodes.warmup import prepare
+
+        prepare(config)
         return make_node(config, args.role)
 
     try:

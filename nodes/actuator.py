@@ -59,8 +59,8 @@ class ActuatorNode(StepNode):
             self.x[0, sc] = u0[sc] + self.lab.servo_out[0]
             self.x[1, sc] = self.lab.servo_out[1]
             warm_up(self.lab)
-        # compile (or load from numba's cache) before the run, not during its first step
-        poly.warm_up()
+        # compile (or load from numba's cache) before the run, not during its first step; the
+        # interface polynomials' many specialisations are compiled by `hybridlab.nodes.warmup`
         advance(config.dt, 1, self.x.copy(), np.zeros((3 * n, poly.N_COEF)), self.gains, self.acc.copy())
 
     @property

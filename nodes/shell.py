@@ -83,19 +83,30 @@ class _Watch:
 
 
 #: CPUs to pin this node process to ("1", "0,2"; "" or "off": not pinned), set by the launcher
-#: (`hybridlab.nodes.launcher`: the lab roles share one CPU by default). Before zenoh.open, so that
-#: zenoh's threads, which do the stepping (`_Stepper`), inherit it.
+#: (`hybridlab.nodes.launcher`: the lab roles share one CPU by default). Applied once the node is
+#: built, to every thread of the process (zenoh's, which do the stepping (`_Stepper`), included):
+#: the roles load their equations on every CPU and step on one.
 NODE_CPUS_ENV = "HYBRIDLAB_NODE_CPUS"
 
 
-def _pin_to(cpus: str) -> None:
+def _cpu_set(cpus: str) -> set[int] | None:
+    """The CPUs of NODE_CPUS_ENV's value that this process may use (None: not pinned)."""
     if cpus.strip().lower() in ("", "off"):
-        return
+        return None
     try:
         wanted = {int(c) for c in cpus.split(",")}
-        os.sched_setaffinity(0, wanted & os.sched_getaffinity(0) or os.sched_getaffinity(0))
-    except (ValueError, OSError) as e:
-        raise ConfigError(f"{NODE_CPUS_ENV}={cpus!r} is not a usable CPU list ({e})") from None
+    except ValueError:
+        raise ConfigError(f"{NODE_CPUS_ENV}={cpus!r} is not a list of CPU numbers") from None
+    return wanted & os.sched_getaffinity(0) or os.sched_getaffinity(0)
+
+
+def _pin_to(cpus: set[int] | None) -> None:
+    """Pin every thread of this process (threads made later inherit it from theirs)."""
+    if cpus is None:
+        return
+    for task in os.listdir("/proc/self/task"):
+        with contextlib.suppress(ProcessLookupError, FileNotFoundError):  # a thread that just ended
+            os.sched_setaffinity(int(task), cpus)
 
 
 def log(role: str, text: str) -> None:
@@ -116,7 +127,7 @@ def run_node(
         raise ConfigError("run_node: a node builder needs its role")
     run = config.run_id
     watch = _Watch()
-    _pin_to(os.environ.get(NODE_CPUS_ENV, ""))
+    cpus = _cpu_set(os.environ.get(NODE_CPUS_ENV, ""))
     with zenoh.open(conf) as session:
         token = session.liveliness().declare_token(keys.alive(run, role))
         if not isinstance(node, StepNode):
@@ -125,6 +136,7 @@ def run_node(
             except BaseException:
                 token.undeclare()
                 raise
+        _pin_to(cpus)
         expected_peers = set(node.plan.roles) | {"coordinator"}
         wake_key = keys.signal(run, "watchdog", role, "command")
         stepper = _Stepper(config, node, watch, wake_key)
@@ -192,7 +204,8 @@ def run_node(
                         and not watch.done
                         and time.monotonic() - when > LOST_GRACE
                     ):
-                        watch.fail(other, watch.step, "process lost (liveliness token gone)")
+                        when_ = "while starting " if watch.start is None else ""
+                        watch.fail(other, watch.step, f"process lost {when_}(liveliness token gone)")
                         stepper.event.set()
                 now = time.monotonic()
                 if watch.abort is None and not watch.stall_sent and now - watch.progress > watch.deadline:

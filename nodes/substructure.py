@@ -75,7 +75,8 @@ class SubstructureNode(StepNode):
             (s, s.kind == "command", self._row_indices(s)) for s in self.outputs
         )
         # Compile (or load from numba's cache) before the run: a first step must not miss a deadline.
-        poly.warm_up()
+        # The interface polynomials' many specialisations are compiled by `hybridlab.nodes.warmup`;
+        # a node loads the few it uses at their first call.
         m.advance(
             0.0,
             config.dt,

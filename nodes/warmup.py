@@ -67,13 +67,25 @@ def is_compiled(config: RunConfig) -> bool:
     return stamp_path(config).exists()
 
 
+def prepare(config: RunConfig) -> None:
+    """Before a role builds its node: compile every specialisation of the interface polynomials
+    (rows of decoded messages are read-only arrays, which an in-process run never passes) unless
+    `compile_run` already did for this run kind."""
+    if not is_compiled(config):
+        from hybridlab.nodes import inputs
+
+        inputs.warm_up()
+
+
 def compile_run(config: RunConfig) -> float:
     """Step `config` STEPS steps in this process (compiling, or loading, every kernel its roles use)
     and stamp the cache; returns the seconds it took. The stamp is skipped if the cache folder is not
     writable (numba then keeps nothing either, and every role compiles for itself)."""
+    from hybridlab.nodes import inputs
     from hybridlab.nodes.inprocess import run_inprocess
 
     started = time.perf_counter()
+    inputs.warm_up()
     short = dataclasses.replace(
         config, run_id=f"{config.run_id}-warmup", duration=STEPS * config.dt, dt_out=config.dt, realtime=False
     )
