@@ -225,7 +225,10 @@ class _References:
         self.result: tuple[Solution, Solution | None] | None = None
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._solve, name="monolithic-references", daemon=True)
-        if config.structure is None:
+
+    def start(self) -> None:
+        """Begin solving (once the run steps: not to slow its roles' start-up)."""
+        if self.config.structure is None and self.thread.ident is None:
             self.thread.start()
 
     def _solve(self) -> None:
@@ -242,7 +245,8 @@ class _References:
 
     def get(self) -> tuple[Solution, Solution | None] | None:
         """The (system, RS) solutions, waiting for them; None for a structure that has none."""
-        if not self.thread.is_alive() and self.result is None and self.error is None:
+        self.start()
+        if self.thread.ident is None:
             return None
         self.thread.join()
         if self.error is not None:
@@ -271,7 +275,7 @@ def run_command(args: argparse.Namespace) -> int:
             config,
             args.out,
             connect=args.connect or None,
-            progress=bar,
+            progress=lambda step, t: (references.start(), bar(step, t)),
             record=not args.no_record,
             on_samples=live.push if live is not None else None,
             status=bar.status,
