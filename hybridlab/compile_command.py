@@ -30,8 +30,18 @@ def add_parser(sub: Any) -> None:
     )
 
 
-def compile_command(args: argparse.Namespace) -> int:
+def compile_solver(system: str) -> None:
+    """Compile (or load) the monolithic solver for `system` and RS: a short solve of each."""
     from hybridlab.analysis.monolithic import SolverOptions, simulate
+    from hybridlab.nodes.config import RunConfig
+
+    config = RunConfig(run_id="compile", system=system)
+    opts = SolverOptions(dt_out=config.dt_out)
+    for name in dict.fromkeys((system, "RS")):
+        simulate(name, config.params, duration=10 * config.dt_out, options=opts)
+
+
+def compile_command(args: argparse.Namespace) -> int:
     from hybridlab.nodes.config import RunConfig
     from hybridlab.nodes.warmup import compile_run
 
@@ -47,9 +57,7 @@ def compile_command(args: argparse.Namespace) -> int:
         took = compile_run(config)
         started = time.perf_counter()
         if config.structure is None:  # the run's summary: the system and RS, monolithically
-            opts = SolverOptions(dt_out=config.dt_out)
-            for system in dict.fromkeys((config.system, "RS")):
-                simulate(system, config.params, duration=10 * config.dt_out, options=opts)
+            compile_solver(config.system)
         solver = time.perf_counter() - started
         print(f"{config.system}: lab roles {took:.1f} s, monolithic solver {solver:.1f} s", flush=True)
     return 0

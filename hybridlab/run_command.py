@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import signal
 import sys
@@ -222,6 +223,18 @@ class _References:
 
     def __init__(self, config: RunConfig) -> None:
         self.config = config
+        self.compiler: multiprocessing.process.BaseProcess | None = None
+        from hybridlab.nodes.warmup import is_compiled
+
+        if config.structure is None and not is_compiled(config):
+            # A first run: the solver compiles in a process of its own, on the other CPU, while the
+            # launcher compiles the lab roles; the thread below then only loads it.
+            from hybridlab.compile_command import compile_solver
+
+            self.compiler = multiprocessing.get_context("spawn").Process(
+                target=compile_solver, args=(config.system,), name="compile-solver", daemon=True
+            )
+            self.compiler.start()
         self.result: tuple[Solution, Solution | None] | None = None
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._solve, name="monolithic-references", daemon=True)
@@ -236,6 +249,8 @@ class _References:
 
         c = self.config
         opts = SolverOptions(dt_out=c.dt_out)
+        if self.compiler is not None:
+            self.compiler.join()  # (if it failed, the solve below compiles, and reports any error)
         try:
             mono = simulate(c.system, c.params, duration=c.duration, options=opts)
             rs = simulate("RS", c.params, duration=c.duration, options=opts) if c.system != "RS" else None
