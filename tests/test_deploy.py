@@ -232,6 +232,9 @@ def test_dockerfile_installs_the_repo_with_hybridlab_as_entrypoint() -> None:
     assert lines[[ln.startswith("FROM ") for ln in lines].index(True)] == "FROM python:3.11-slim"
     assert any(ln.startswith("RUN pip install .") for ln in lines)
     assert 'ENTRYPOINT ["hybridlab"]' in lines
+    # the image compiles the compose run's equations at build time: a fresh container only loads them
+    assert "RUN hybridlab compile --config /opt/hybridlab/config.json" in lines
+    assert any("cp deploy/config.json /opt/hybridlab/config.json" in ln for ln in lines)
     ignored = (REPO / ".dockerignore").read_text().splitlines()
     assert ".venv" in ignored and ".git" in ignored
 
