@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import os
 import signal
 import sys
@@ -123,6 +124,9 @@ def node_command(args: argparse.Namespace) -> int:
         return 0
 
     def build() -> StepNode:  # after the session is up, so the role is seen starting meanwhile
+        from hybridlab.nodes.warmup import prepare
+
+        prepare(config)
         return make_node(config, args.role)
 
     try:
@@ -284,10 +288,25 @@ class _References:
 
     def __init__(self, config: RunConfig) -> None:
         self.config = config
+        self.compiler: multiprocessing.process.BaseProcess | None = None
+        from hybridlab.nodes.warmup import is_compiled
+
+        if config.structure is None and not is_compiled(config):
+            # A first run: the solver compiles in a process of its own, on the other CPU, while the
+            # launcher compiles the lab roles; the thread below then only loads it.
+            from hybridlab.compile_command import compile_solver
+
+            self.compiler = multiprocessing.get_context("spawn").Process(
+                target=compile_solver, args=(config.system,), name="compile-solver", daemon=True
+            )
+            self.compiler.start()
         self.result: tuple[Solution, Solution | None] | None = None
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=self._solve, name="monolithic-references", daemon=True)
-        if config.structure is None:
+
+    def start(self) -> None:
+        """Begin solving (once the run steps: not to slow its roles' start-up)."""
+        if self.config.structure is None and self.thread.ident is None:
             self.thread.start()
 
     def _solve(self) -> None:
@@ -295,6 +314,8 @@ class _References:
 
         c = self.config
         opts = SolverOptions(dt_out=c.dt_out)
+        if self.compiler is not None:
+            self.compiler.join()  # (if it failed, the solve below compiles, and reports any error)
         try:
             mono = simulate(c.system, c.params, duration=c.duration, options=opts)
             rs = simulate("RS", c.params, duration=c.duration, options=opts) if c.system != "RS" else None
@@ -304,7 +325,8 @@ class _References:
 
     def get(self) -> tuple[Solution, Solution | None] | None:
         """The (system, RS) solutions, waiting for them; None for a structure that has none."""
-        if not self.thread.is_alive() and self.result is None and self.error is None:
+        self.start()
+        if self.thread.ident is None:
             return None
         self.thread.join()
         if self.error is not None:
@@ -334,7 +356,7 @@ def run_command(args: argparse.Namespace) -> int:
             config,
             args.out,
             connect=args.connect or None,
-            progress=bar,
+            progress=lambda step, t: (references.start(), bar(step, t)),
             record=not args.no_record,
             on_samples=live.push if live is not None else None,
             status=bar.status,
