@@ -27,6 +27,9 @@ by (u_g1, u_g2) = (u_gx, A cos(Omega t)) (Eq. 162). The frames' elastic displace
 centimetres) are multiplied by `scale` to be visible; ground motion and everything above the support
 are drawn at their true positions, so with scale != 1 the frames' tops sit (scale - 1) u off the cabin
 base.
+
+The camera of the 3D view (`camera_for`) frames every part of the crane over the whole run: it looks
+at the centre of their bounding box from the side the boom points away from, slightly from above.
 """
 
 from __future__ import annotations
@@ -68,6 +71,43 @@ class CraneGeometry:
     @property
     def pivot(self) -> np.ndarray:
         return self.boom[:, 0]
+
+
+@dataclass(frozen=True)
+class Camera:
+    """An orbit camera of the 3D view: where the eye is and where it looks (world frame, m)."""
+
+    position: tuple[float, float, float]
+    target: tuple[float, float, float]
+
+
+#: the eye's direction from the crane's centre: mostly horizontal, across the boom, a little above
+CAMERA_DIRECTION = np.array([0.55, -1.0, 0.35])
+#: eye distance in bounding-box diagonals: the whole box stays in view with the viewer's field of view
+CAMERA_DISTANCE = 1.0
+
+
+def bounds(g: CraneGeometry) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) corners (3,) of the box holding every drawn part of the crane at every sample."""
+    parts = [g.ground, g.frames, g.mast, g.boom, g.cable, g.payload[:, None]]
+    points = np.concatenate([np.asarray(p, dtype=float).reshape(-1, 3) for p in parts])
+    points = points[np.all(np.isfinite(points), axis=1)]
+    return points.min(axis=0), points.max(axis=0)
+
+
+def camera_for(g: CraneGeometry) -> Camera:
+    """A camera a person would choose: the whole crane over the whole run in view (`bounds`), seen
+    across the boom's mean direction from slightly above."""
+    lower, upper = bounds(g)
+    centre = 0.5 * (lower + upper)
+    diagonal = float(np.linalg.norm(upper - lower))
+    reach = np.mean(g.tip[:, :2] - g.pivot[:, :2], axis=0)  # the boom's mean horizontal direction
+    heading = np.arctan2(reach[1], reach[0]) if np.linalg.norm(reach) > 0 else 0.0
+    c, s = np.cos(heading), np.sin(heading)
+    d = CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION)
+    eye = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]])  # turned with the boom
+    position = centre + CAMERA_DISTANCE * diagonal * eye
+    return Camera(tuple(float(v) for v in position), tuple(float(v) for v in centre))  # type: ignore[arg-type]
 
 
 def ground_motion(t: np.ndarray, params: CraneParameters) -> np.ndarray:
@@ -211,9 +251,12 @@ def crane_geometry(sol: Solution, scale: float = 1.0) -> CraneGeometry:
 __all__ = [
     "CABIN_HALF_SIZE",
     "FRAME_HALF_WIDTH",
+    "Camera",
     "CraneGeometry",
     "boom_points",
+    "bounds",
     "cabin_points",
+    "camera_for",
     "crane_geometry",
     "frame_layout",
     "ground_motion",
