@@ -223,6 +223,7 @@ def run_command(args: argparse.Namespace) -> int:
             progress=bar,
             record=not args.no_record,
             on_samples=live.push if live is not None else None,
+            on_batch=live.on_batch if live is not None else None,
         )
     except AbortError as e:
         if live is not None:

@@ -31,6 +31,7 @@ START_REPEAT = 0.1  # s between repeats of Start until every role has begun
 LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
 Progress = Callable[[int, float], None]
 Samples = Callable[[list[int], dict[str, list[np.ndarray]]], None]  # steps, role -> state at each step
+Batches = Callable[[bytes], None]  # the encoded Batch a node sent for the recorder (keys.log)
 
 
 @dataclass
@@ -63,13 +64,15 @@ def run_coordinator(
     on_abort: Callable[[AbortError], None] | None = None,
     listeners: tuple[str, ...] = (),
     on_samples: Samples | None = None,
+    on_batch: Batches | None = None,
 ) -> Trajectory:
     """Coordinate one run; returns the sampled trajectory or raises AbortError naming node and step.
 
     `external` is polled for a failure noticed outside zenoh (the launcher's view of its children);
     `on_abort` is called with the verdict before the abort is sent and the session closes; Start waits
     for the liveliness token of every role in `listeners` (the recorder), so they miss nothing;
-    `on_samples` gets the state samples as they complete (a live view).
+    `on_samples` gets the state samples as they complete (a live view); `on_batch` every node's Batch
+    of sent messages, as bytes, in zenoh's thread (a live view's per-step signals: keep it short).
     """
     run, roles = config.run_id, plan_of(config.system).roles
     board = _Board(states={r: {} for r in roles})
@@ -128,6 +131,10 @@ def run_coordinator(
             session.declare_subscriber(f"hybridlab/{run}/state/*", on_state),
             session.liveliness().declare_subscriber(keys.alive_all(run), on_alive, history=True),
         ]
+        if on_batch is not None:
+            batches = on_batch
+            log_sub = session.declare_subscriber(keys.log_all(run), lambda s: batches(s.payload.to_bytes()))
+            subs.append(log_sub)
         token = session.liveliness().declare_token(keys.alive(run, ROLE))
         start_pub = declare_publisher(session, keys.control(run, "start"))
         abort_pub = declare_publisher(session, keys.control(run, "abort", ROLE))

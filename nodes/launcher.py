@@ -29,7 +29,7 @@ from hybridlab.interface.transport import (
     zenoh_config,
 )
 from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.coordinator import Progress, Samples, run_coordinator
+from hybridlab.nodes.coordinator import Batches, Progress, Samples, run_coordinator
 from hybridlab.nodes.plan import plan_of
 from hybridlab.nodes.shell import NODE_CPUS_ENV
 from hybridlab.nodes.trajectory import Trajectory
@@ -91,6 +91,7 @@ def launch(
     progress: Progress | None = None,
     record: bool = True,
     on_samples: Samples | None = None,
+    on_batch: Batches | None = None,
 ) -> LaunchResult:
     """Start every role of `config` as a process (and the MCAP recorder, writing run_dir/run.mcap),
     coordinate the run, and end every process."""
@@ -174,6 +175,7 @@ def launch(
             on_abort=on_abort,
             listeners=("recorder",) if record else (),
             on_samples=on_samples,
+            on_batch=on_batch,
         )
         codes = _reap(children)
         failed = {r: c for r, c in codes.items() if c != 0}

@@ -7,14 +7,17 @@ The layout of a hybridlab recording (profile "", library "hybridlab/VERSION mcap
 - one **channel** per zenoh key, topic = the key itself ("hybridlab/RUN/sig/computational/actuator/command"),
   message encoding "protobuf", channel metadata {"kind": KIND};
 - every **message** holds the payload exactly as it travelled (the codec's bytes, never re-encoded), with
-  - log_time: wall clock [ns since the Unix epoch] when the recorder took the sample from zenoh,
+  - log_time: the message's simulation time t_k [ns], `log_time_of(t)`, on the epoch t = 0 (the start of
+    the run; MCAP's timestamps count from "a user-understood epoch"). Foxglove and Rerun play and plot by
+    log time by default, so each step plays at its own time, dt apart; the recorder takes the nodes'
+    messages in Batches of 50 steps, and the wall clock of that would give 50 steps one instant,
   - publish_time: wall clock [ns since the Unix epoch] when the node put it on the wire (carried in the
-    node's Batch for the recorder; a message that came as sent has none, and then, as MCAP requires,
-    publish_time = log_time). The simulated time t_k is in every message (field t) and its step k is the
-    sequence,
+    node's Batch for the recorder; for a control message, which comes as sent, the recorder's wall clock
+    when it took it). The step k is the sequence and t_k is also the message's field t,
   - sequence: the step index k (MCAP sequences are 32 bits: k mod 2**32);
 - samples that are not valid messages of their key go to a channel "/rejected/KEY" (no schema, message
-  encoding "", the raw bytes as received, sequence = how many were rejected before on that key);
+  encoding "", the raw bytes as received, sequence = how many were rejected before on that key, log time
+  that of the last valid message written, publish time the recorder's wall clock);
 - metadata "run" (run id, configuration JSON and hash, software versions), the configuration as an
   attachment "config.json", metadata "abort" if the run aborted, and metadata "end" (counts).
 
@@ -43,6 +46,13 @@ MESSAGE_ENCODING = "protobuf"
 SCHEMA_ENCODING = "protobuf"
 ATTACHMENT_NAME = "config.json"
 _SEQUENCE_MASK = 0xFFFFFFFF
+#: metadata "run": how to read log_time (a reader that wants it knows it without this module)
+LOG_TIME = "simulation time t_k in ns from the start of the run (t = 0); publish_time is the wall clock"
+
+
+def log_time_of(t: float) -> int:
+    """A message's MCAP log time [ns]: its simulation time t [s] on the run's epoch t = 0."""
+    return round(t * 1e9)
 
 
 def versions() -> dict[str, str]:
@@ -117,6 +127,7 @@ class RunWriter:
         self.counts: dict[str, int] = {}
         self.written = 0
         self.rejected = 0
+        self.last_log_time = 0  # of the last valid message: a rejected sample's log time
         self._finished = False
         self._guard(
             lambda: self._writer.start(
@@ -137,6 +148,7 @@ class RunWriter:
             "config_json": config_json or "",
             "config_hash": config_hash,
             "recorder_started_ns": str(time.time_ns()),
+            "log_time": LOG_TIME,
             **versions(),
         }
         self.add_metadata("run", data)
@@ -184,16 +196,19 @@ class RunWriter:
             raise RunError(f"cannot write {self.path}: {e.strerror or e}") from None
         self.counts[key] = self.counts.get(key, 0) + 1
         self.written += 1
+        self.last_log_time = log_time
 
-    def reject(self, key: str, data: bytes, log_time: int) -> None:
-        """Bytes received on `key` that are not a valid message of it: kept raw on "/rejected/KEY"."""
+    def reject(self, key: str, data: bytes, received: int) -> None:
+        """Bytes received on `key` (wall clock `received` [ns]) that are not a valid message of it: kept raw
+        on "/rejected/KEY" at the log time of the last valid message."""
         topic = REJECTED_PREFIX + key
         channel = self._channels.get(topic)
         if channel is None:
             channel = self._guard(lambda: self._writer.register_channel(topic, "", 0, {"kind": "rejected"}))
             self._channels[topic] = channel
         n = self._rejected.get(topic, 0)
-        self._guard(lambda: self._writer.add_message(channel, log_time, data, log_time, n & _SEQUENCE_MASK))
+        at = self.last_log_time
+        self._guard(lambda: self._writer.add_message(channel, at, data, received, n & _SEQUENCE_MASK))
         self._rejected[topic] = n + 1
         self.rejected += 1
 

@@ -38,8 +38,8 @@ MAGIC = b"\x89MCAP0\r\n"
 class RecordedMessage:
     """One recorded message: where and when, the payload as it travelled, and its decoded form.
 
-    log_time [ns, Unix epoch] is when the recorder took it; publish_time [ns, Unix epoch] when its node
-    sent it (= log_time when unknown); the sim time t_k is in the message;
+    log_time [ns] is its simulation time t_k (`mcap_writer.log_time_of`); publish_time [ns, Unix epoch]
+    the wall clock when its node sent it (for a control message, when the recorder took it);
     sequence is its step k (mod 2**32). `message` is None on "/rejected/..." channels.
     """
 

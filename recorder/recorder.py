@@ -40,7 +40,7 @@ import zenoh
 from hybridlab.errors import CodecError, ConfigError, RunError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
-from hybridlab.recorder.mcap_writer import CHUNK_SIZE, RunWriter
+from hybridlab.recorder.mcap_writer import CHUNK_SIZE, RunWriter, log_time_of
 
 ROLE = "recorder"
 #: samples the zenoh FIFO holds before it blocks the network thread (and so throttles BLOCK publishers)
@@ -322,7 +322,7 @@ def _take(
         for k, d, sent in zip(batch.keys, batch.payloads, batch.publish_times, strict=True):
             _take_bytes(k, d, now, sent, writer, stats, tracker, kinds, warned, run_id)
         return
-    # a message that came as sent carries no send time: MCAP then wants publish_time = log_time
+    # a message that came as sent carries no send time: the recorder's wall clock stands for it
     _take_bytes(key, data, now, now, writer, stats, tracker, kinds, warned, run_id)
 
 
@@ -352,7 +352,7 @@ def _take_bytes(
     except (CodecError, ConfigError) as e:
         _reject(writer, warned, key, data, now, "message", e)
         return
-    writer.write(key, kind, data, now, sent, m.step)
+    writer.write(key, kind, data, log_time_of(m.t), sent, m.step)  # log time: simulation time
     tracker.see(key, m)
 
 

@@ -141,7 +141,7 @@ def trajectory_from_recording(rec: Recording) -> RecordedTrajectory:
     walls = [m.message.wall_time for m in rec.order if isinstance(m.message, msg.Done)]
     wall = max(walls) if walls else 0.0
     if not wall > 0:
-        span = [m.log_time for m in rec.order]
+        span = [m.publish_time for m in rec.order]  # the wall clock (log time is sim time)
         wall = max(1e-9, (max(span) - min(span)) * 1e-9) if span else 1e-9
     return RecordedTrajectory(config, np.arange(n) * config.dt_out, states, wall, signals=step_signals(rec))
 

@@ -369,23 +369,23 @@ def _fmt(v: float, spec: str) -> str:
     return format(v, spec) if np.isfinite(v) else "n/a"
 
 
-def _criteria_text(data: ViewData) -> str:
-    """The benchmark criteria J1-J3 and the final TI per channel as a markdown table, in cut order
-    (hybridlab.analysis.criteria; the live run's summary also prints J4, J5 against RS)."""
+def criteria_table(tracking: dict[tuple[str, str], Tracking], note: str = "") -> str:
+    """The benchmark criteria J1-J3 and the final TI per channel (in the order given: cut order) as a
+    markdown table (hybridlab.analysis.criteria; the live run's summary also prints J4, J5 against RS)."""
     lines = [
-        "| channel | J1 [ms] | J2 [%] | J3 [%] | TI |",
+        "| channel | J1 [ms] | J2 [%] | J3 [%] | TI [m², rad²] |",
         "| --- | --: | --: | --: | --: |",
     ]
-    for (joint, q), c in data.tracking.items():
+    for (joint, q), c in tracking.items():  # the digits of `hybridlab run`'s summary
         lines.append(
-            f"| {joint} {q} | {_fmt(c.J1, '.3g')} | {_fmt(c.J2, '.3g')} | {_fmt(c.J3, '.3g')} | "
-            f"{_fmt(c.TI, '.2e')} {UNITS[q]}² |"
+            f"| {joint} {q} | {_fmt(c.J1, '.4g')} | {_fmt(c.J2, '.4g')} | {_fmt(c.J3, '.4g')} | "
+            f"{_fmt(c.TI, '.3e')} |"
         )
     lines += [
         "",
         "J1: delay of the achieved motion behind the command; J2, J3: RMS and peak of achieved - command "
         "over the command's motion (Silva et al. 2020); TI > 0: the actuator lags. n/a: the channel barely "
-        "moves.",
+        "moves." + (f" {note}" if note else ""),
     ]
     return "\n".join(lines)
 
@@ -468,9 +468,9 @@ def log_world(send: _Sender, g: CraneGeometry, steps: np.ndarray) -> None:
     send.columns("world/payload", steps, g.t, rr.Points3D.columns(positions=g.payload))
 
 
-def log_payload_path(send: _Sender, g: CraneGeometry) -> None:
-    """The payload's whole path (static): the recorded view only, the live one does not know it yet."""
-    send.static("world/payload_path", rr.LineStrips3D([g.payload], colors=[(200, 30, 30, 90)], radii=[0.004]))
+def log_payload_path(send: _Sender, payload: np.ndarray) -> None:
+    """The payload's whole path (n, 3), static (the live view sends it at the end)."""
+    send.static("world/payload_path", rr.LineStrips3D([payload], colors=[(200, 30, 30, 90)], radii=[0.004]))
 
 
 def log_interface(send: _Sender, sol: Solution, steps: np.ndarray, joints: Sequence[str]) -> None:
@@ -619,10 +619,12 @@ def log_view(data: ViewData, recording: rr.RecordingStream | None) -> dict[str, 
     try:
         send.static("about", rr.TextDocument(_about(data), media_type=rr.MediaType.MARKDOWN))
         if data.tracking:
-            send.static("criteria", rr.TextDocument(_criteria_text(data), media_type=rr.MediaType.MARKDOWN))
+            send.static(
+                "criteria", rr.TextDocument(criteria_table(data.tracking), media_type=rr.MediaType.MARKDOWN)
+            )
         if data.geometry is not None:
             log_world(send, data.geometry, data.sample_steps)
-            log_payload_path(send, data.geometry)
+            log_payload_path(send, data.geometry.payload)
         log_interface(send, data.solution, data.sample_steps, data.joints)
         for joint in data.joints:
             cmd, ach = data.signals.get(("command", joint)), data.signals.get(("achieved", joint))
@@ -866,6 +868,7 @@ __all__ = [
     "ViewData",
     "ViewStats",
     "blueprint",
+    "criteria_table",
     "layout_of",
     "load_view",
     "log_view",

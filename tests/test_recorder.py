@@ -148,8 +148,10 @@ def test_the_recording_has_every_channel_schema_count_and_step_sequence(live: Li
             kind = keys.parse(channel.topic).kind
             decoded = codec.decode(kind or "", message.data)
             assert message.sequence == decoded.step
-            # publish time: when the node sent it (wall clock), never after the recorder took it
-            assert 0 < message.publish_time <= message.log_time, channel.topic
+            # log time: the simulation time t_k, so each step plays at its own time; publish time: the
+            # wall clock when the node sent it (after 2020)
+            assert message.log_time == round(decoded.t * 1e9), channel.topic
+            assert message.publish_time > 1_577_836_800 * 10**9, channel.topic
         for s in plan_of(config.system).signals:
             assert sequences[keys.signal(run, s.producer, s.consumer, s.kind)] == list(
                 range(config.steps + 1)
