@@ -84,7 +84,7 @@ class Camera:
 #: the eye's direction from the crane's centre: mostly horizontal, across the boom, a little above
 CAMERA_DIRECTION = np.array([0.55, -1.0, 0.35])
 #: eye distance in bounding-box diagonals: the whole box stays in view with the viewer's field of view
-CAMERA_DISTANCE = 1.0
+CAMERA_DISTANCE = 1.1
 
 
 def bounds(g: CraneGeometry) -> tuple[np.ndarray, np.ndarray]:

@@ -49,6 +49,7 @@ from hybridlab.recorder.rerun_view import (
     log_payload_path,
     log_sync_axes,
     log_world,
+    recording_name,
     reference_of,
     running_norms,
     send_properties,
@@ -113,6 +114,18 @@ class LiveView:
             self.stream.connect_grpc(target, default_blueprint=layout)
         send_properties(self.stream, config, ("live: streamed as the run went",))
         self.send = _Sender(self.stream)
+        ex = config.params.excitation
+        about = [
+            f"# {recording_name(config)} (live)",
+            "",
+            f"- Omega = {ex.Omega} rad/s, A = {ex.A} m; dt = {config.dt:g} s, {config.steps} steps to "
+            f"t = {config.duration:g} s; state samples every {config.dt_out:g} s",
+            f"- cut joints: {', '.join(self.joints) or 'none'}",
+            "- streamed as the run goes: the crane and the interface every state sample, the actuator, sync "
+            "subspace, TI and forces every step, the norms against RS once a second; the criteria table and "
+            "the payload's path at the end. `hybridlab view` of the recording shows the same.",
+        ]
+        self.send.static("about", rr.TextDocument("\n".join(about) + "\n", media_type=rr.MediaType.MARKDOWN))
         self.sent = 0  # state samples sent
         self._batches: list[bytes] = []
         self._kinds: dict[str, str | None] = {}  # key -> signal kind, None for any other message

@@ -21,7 +21,7 @@ from rerun.chunk import RrdReader
 from hybridlab.analysis.monolithic import simulate
 from hybridlab.analysis.systems import load_system
 from hybridlab.cli import main
-from hybridlab.errors import ConfigError
+from hybridlab.errors import ConfigError, RunError
 from hybridlab.mechanics.generated import body_cabin_boom
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.nodes.config import RunConfig
@@ -32,10 +32,13 @@ from hybridlab.recorder.rerun_geometry import boom_points, crane_geometry
 from hybridlab.recorder.rerun_view import (
     CHANNELS,
     load_view,
+    nice_ticks,
     norm_entity,
+    recording_name,
     save_rrd,
     spawn_viewer,
     tracking_indicator,
+    viewer_executable,
 )
 
 DURATION = 0.2
@@ -59,6 +62,7 @@ class Rrd:
     columns: dict[str, dict[str, list[Any]]] = field(default_factory=dict)
     static: dict[str, dict[str, list[Any]]] = field(default_factory=dict)
     views: dict[str, str] = field(default_factory=dict)  # blueprint: view origin -> name
+    blueprint: dict[str, dict[str, list[Any]]] = field(default_factory=dict)  # entity -> its columns
 
 
 def read_rrd(path: Path) -> Rrd:
@@ -86,6 +90,9 @@ def read_rrd(path: Path) -> Rrd:
         for chunk in reader.stream(store=bp):
             batch = chunk.to_record_batch()
             names = batch.schema.names
+            out.blueprint.setdefault(chunk.entity_path, {}).update(
+                {n: batch.column(n).to_pylist() for n in names if not n.startswith(("rerun.", "log_"))}
+            )
             if "ViewBlueprint:space_origin" in names:
                 origin = batch.column("ViewBlueprint:space_origin").to_pylist()[-1][0]
                 name = batch.column("ViewBlueprint:display_name").to_pylist()[-1][0]
@@ -195,26 +202,37 @@ def test_salvaged_recording_is_shown_up_to_its_end(run: Run, tmp_path: Path) -> 
     assert "salvaged" in rrd.static["/about"]["TextDocument:text"][0][0]
 
 
-def test_view_spawns_a_viewer(run: Run, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Without --save: rr.init(..., spawn=True) with the blueprint, then the data to that recording."""
+def test_view_spawns_the_viewer_beside_the_interpreter(run: Run, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without --save: rr.spawn of the `rerun` beside sys.executable (a venv's bin, not on PATH) with
+    the blueprint, then the data to that recording."""
     import rerun as rr
 
     calls: list[dict[str, Any]] = []
-    real_init = rr.init
 
-    def fake_init(application_id: str, **kwargs: Any) -> None:
+    def fake_spawn(**kwargs: Any) -> None:
         calls.append(kwargs)
-        real_init(application_id, recording_id=kwargs["recording_id"], spawn=False)
-        rr.memory_recording()  # a sink that keeps the data in memory instead of a viewer
+        kwargs["recording"].memory_recording()  # a sink that keeps the data in memory instead of a viewer
 
-    monkeypatch.setattr(rr, "init", fake_init)
-    try:
-        stats = spawn_viewer(run.mcap, 5.0)
-    finally:
-        rr.disconnect()
-    assert calls and calls[0]["spawn"] is True and calls[0]["default_blueprint"] is not None
-    assert calls[0]["recording_id"] == run.config.run_id
+    monkeypatch.setattr(rr, "spawn", fake_spawn)
+    monkeypatch.setenv("PATH", "/nonexistent")
+    stats = spawn_viewer(run.mcap, 5.0)
+    assert calls and calls[0]["default_blueprint"] is not None
+    assert calls[0]["executable_path"] == str(Path(sys.executable).parent / "rerun")
+    assert calls[0]["recording"].get_recording_id() == run.config.run_id
     assert stats.out is None and stats.rows["world/payload"] > 0
+
+
+def test_without_a_viewer_view_says_how_to_get_one(
+    run: Run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """No `rerun` beside the interpreter nor on PATH: one line naming the cure, exit 1, nothing spawned."""
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "bin" / "python"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(RunError, match="pip install rerun-sdk"):
+        viewer_executable()
+    assert run_cli(["view", str(run.mcap)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no Rerun viewer" in err and "--save" in err, err
 
 
 def test_bad_input_gives_one_line_errors(
@@ -367,3 +385,192 @@ def test_a_run_streams_the_crane_to_rerun_as_it_goes(tmp_path: Path) -> None:
     for entity in ("/world/cabin", "/world/boom", "/world/payload", "/interface/boom/x"):
         assert got.rows.get(entity) == samples, (entity, got.rows.get(entity))
         assert {"sim_time", "step"} <= got.timelines[entity]
+
+
+# ---- what a person sees: framing, the sync subspace, names, order ----
+
+
+def test_the_camera_frames_the_whole_crane(run: Run) -> None:
+    """The blueprint's 3D eye looks at the centre of the crane's bounding box over the whole run, far
+    enough that every corner of the box is within 27.5 degrees of the line of sight (half the viewer's
+    default vertical field of view, 55 degrees), from above the box's middle; the title names the
+    support's scale."""
+    from hybridlab.recorder.rerun_geometry import bounds
+
+    rrd = read_rrd(run.rrd)
+    (eye,) = [c for c in rrd.blueprint.values() if "EyeControls3D:position" in c]
+    position = np.array(eye["EyeControls3D:position"][-1][0])
+    target = np.array(eye["EyeControls3D:look_target"][-1][0])
+    lower, upper = bounds(crane_geometry(trajectory_from_recording(read_run(run.mcap)).solution(), 20.0))
+    assert np.allclose(target, 0.5 * (lower + upper), atol=1e-5)
+    sight = (target - position) / np.linalg.norm(target - position)
+    for corner in np.array(np.meshgrid(*zip(lower, upper, strict=True))).T.reshape(-1, 3):
+        ray = (corner - position) / np.linalg.norm(corner - position)
+        assert np.degrees(np.arccos(np.clip(ray @ sight, -1, 1))) <= 27.5, corner
+    assert position[2] > upper[2] * 0.5
+    assert rrd.views["/world"] == "crane (support displacements x 20)"
+
+
+def test_the_sync_subspace_rises_with_labelled_axes(run: Run) -> None:
+    """Drawn at (command, -achieved) in a y-down 2D view: the ideal line rises on the screen, the
+    points are the recorded motions minus the step-0 command, the tick labels name the true values at
+    their places on both axes (equal scales: one tick list for both), and the bounds hold the square."""
+    rrd = read_rrd(run.rrd)
+    rec = read_run(run.mcap)
+    from hybridlab.recorder.replay import signal_series
+
+    series = signal_series(rec)
+    joint = "base"
+    cmd, ach = series["command", joint], series["achieved", joint]
+    assert np.array_equal(cmd.steps, ach.steps)
+    for i, q in enumerate(CHANNELS):
+        ((x0, y0), (x1, y1)) = rrd.static[f"/sync/{joint}/{q}/ideal"]["LineStrips2D:strips"][0][0]
+        assert x1 > x0 and y1 < y0 and np.isclose(x1 - x0, y0 - y1)  # up and to the right, slope 1
+        points = rrd.columns[f"/sync/{joint}/{q}/points"]
+        assert points["step"] == list(cmd.steps)
+        xy = np.array([p[0] for p in points["Points2D:positions"]])
+        origin = cmd.values[0, i]
+        assert np.allclose(xy[:, 0], cmd.values[:, i] - origin, atol=1e-6)  # float32 in Rerun
+        assert np.allclose(xy[:, 1], -(ach.values[:, i] - origin), atol=1e-6)
+        axes = rrd.static[f"/sync/{joint}/{q}/axes/x_ticks"]
+        values = [float(v) for v in axes["Points2D:labels"][0]]
+        assert len(values) >= 2 and [p[0] for p in axes["Points2D:positions"][0]] == pytest.approx(
+            values, rel=1e-3
+        )
+        yt = rrd.static[f"/sync/{joint}/{q}/axes/y_ticks"]
+        assert [-p[1] for p in yt["Points2D:positions"][0]] == pytest.approx(
+            [float(v) for v in yt["Points2D:labels"][0]], rel=1e-3
+        )
+        titles = rrd.static[f"/sync/{joint}/{q}/axes/titles"]["Points2D:labels"][0]
+        assert any(t.startswith("command") for t in titles) and any("achieved" in t for t in titles)
+    bounds = [c for c in rrd.blueprint.values() if "VisualBounds2D:range" in c]
+    assert len(bounds) == 3 * len(run_joints(run))
+
+
+def run_joints(run: Run) -> tuple[str, ...]:
+    return {"HS1": ("base",), "HS3": ("base", "boom")}[run.config.system]
+
+
+def test_titles_are_short_and_every_plot_has_units(run: Run) -> None:
+    rrd = read_rrd(run.rrd)
+    for origin, name in rrd.views.items():
+        if origin.startswith(("/actuator", "/interface", "/sync", "/tracking", "/forces")):  # 3 a row
+            assert len(name) <= 22 and name.endswith("]"), (origin, name)  # units last, short
+        elif origin.startswith("/norms/"):
+            assert len(name) <= 34 and name.endswith("[-]"), (origin, name)
+    text = rrd.static["/criteria"]["TextDocument:text"][0][0]
+    channels = [ln.split("|")[1].strip() for ln in text.splitlines() if ln.startswith("| b")]
+    assert channels == [f"{j} {q}" for j in run_joints(run) for q in CHANNELS]  # cut order, as the plots
+    assert max(len(ln) for ln in text.splitlines() if ln.startswith("|")) <= 72  # no horizontal scrolling
+
+
+def test_the_recording_carries_its_name_and_properties(run: Run) -> None:
+    rrd = read_rrd(run.rrd)
+    cfg = run.config
+    assert rrd.static["/__properties"]["RecordingInfo:name"][0][0] == recording_name(cfg)
+    props = {k: v[0][0] for k, v in rrd.static["/__properties/run"].items()}
+    assert props["run_id"] == cfg.run_id and props["system"] == cfg.system
+    assert float(props["Omega [rad/s]"]) == cfg.params.excitation.Omega
+    assert float(props["dt [s]"]) == cfg.dt and props["config_hash"] == cfg.hash()
+    assert props["status"] == "complete"
+    versions = {k: v[0][0] for k, v in rrd.static["/__properties/versions"].items()}
+    assert {"hybridlab", "zenoh", "numpy", "rerun_sdk"} <= set(versions)
+
+
+def test_nice_ticks() -> None:
+    assert list(nice_ticks(-0.0011, 0.00085)) == pytest.approx([-0.001, -0.0005, 0.0, 0.0005])
+    assert list(nice_ticks(0.0, 1.0)) == pytest.approx([0.0, 0.5, 1.0])
+    assert list(nice_ticks(-0.23, 0.02)) == pytest.approx([-0.2, -0.1, 0.0])
+    assert list(nice_ticks(3.0, 3.0)) == [3.0]
+
+
+# ---- every recording hybridlab makes ----
+
+
+def _status(rrd: Rrd) -> str:
+    return str(rrd.static["/__properties/run"]["status"][0][0])
+
+
+def test_a_run_aborted_by_an_interlock_is_shown_up_to_the_abort(tmp_path: Path) -> None:
+    argv = ["run", "--system", "HS1", "--duration", "0.5", "--run-id", "view-abort", "--out", str(tmp_path)]
+    assert run_cli([*argv, "--max-stroke", "1e-4,1e-3"]) == 3
+    rrd_path = tmp_path / "abort.rrd"
+    assert run_cli(["view", str(tmp_path / "view-abort" / "run.mcap"), "--save", str(rrd_path)]) == 0
+    rrd = read_rrd(rrd_path)
+    status = _status(rrd)
+    assert "aborted at step" in status and "interlock" in status and "state samples to step" in status
+    last = max(rrd.columns["/world/payload"]["step"])
+    assert 0 < last < 500 and max(rrd.columns["/actuator/base/x"]["step"]) >= last
+    assert "What is missing" in rrd.static["/about"]["TextDocument:text"][0][0]
+    assert "/norms/WS/E_s" in rrd.rows
+
+
+def test_a_killed_recorders_file_is_shown_raw_and_recovered(run: Run, tmp_path: Path) -> None:
+    """The torn file as is (salvaged while read) and after `hybridlab recover` (a complete file
+    without the recorder's "end" record) give the same view, and both say what is missing."""
+    data = run.mcap.read_bytes()
+    torn = tmp_path / "torn.mcap"
+    torn.write_bytes(data[: int(len(data) * 0.6)])
+    if not read_run(torn).recovered:
+        pytest.skip("cut landed in the summary")
+    fixed = tmp_path / "fixed.mcap"
+    assert run_cli(["recover", str(torn), "--out", str(fixed)]) == 0
+    assert not read_run(fixed).recovered
+    rows = {}
+    for name, f in (("torn", torn), ("fixed", fixed)):
+        out = tmp_path / f"{name}.rrd"
+        assert run_cli(["view", str(f), "--save", str(out)]) == 0
+        rrd = read_rrd(out)
+        rows[name] = rrd.rows
+        assert "state samples to step" in _status(rrd)
+        assert ("salvaged" in _status(rrd)) == (name == "torn")
+    assert rows["torn"] == rows["fixed"]
+
+
+def test_a_linear_run_is_viewed_and_streamed_live(tmp_path: Path) -> None:
+    """The linear structure: no crane and no RS, the interface, actuator, sync subspace and forces."""
+    live = tmp_path / "live.rrd"
+    argv = ["run", "--system", "linear", "--duration", "0.2", "--run-id", "view-lin", "--out", str(tmp_path)]
+    assert run_cli([*argv, "--rerun", str(live)]) == 0
+    out = tmp_path / "lin.rrd"
+    assert run_cli(["view", str(tmp_path / "view-lin" / "run.mcap"), "--save", str(out)]) == 0
+    for path in (out, live):
+        rrd = read_rrd(path)
+        assert not any(e.startswith(("/world", "/norms")) for e in rrd.rows), path
+        for entity in ("/interface/base/x", "/actuator/base/x", "/sync/base/x/points", "/forces/base/F"):
+            assert rrd.rows.get(entity, 0) > 0, (path, entity)
+
+
+# ---- Foxglove: each step at its own time ----
+
+FOXGLOVE = Path(__file__).parent / "foxglove"
+
+
+@pytest.mark.skipif(
+    shutil.which("node") is None or not (FOXGLOVE / "node_modules" / "@mcap" / "core").is_dir(),
+    reason="needs node and `npm ci --prefix tests/foxglove` (@mcap/core, @mcap/support, protobufjs)",
+)
+def test_foxglove_plays_every_step_at_its_own_time(run: Run) -> None:
+    """Read with Foxglove's libraries in log-time order (its player's): every message decodes from the
+    embedded schema, its log time is its t_k, and every signal and state channel has one log time per
+    message, rising with the step."""
+    import json
+
+    res = subprocess.run(
+        ["node", str(FOXGLOVE / "playback.mjs"), str(run.mcap)], capture_output=True, text=True, timeout=120
+    )
+    assert res.returncode == 0, res.stderr
+    got = json.loads(res.stdout)
+    assert got["log_time_order"]
+    cfg = run.config
+    lockstep = {
+        t: v
+        for t, v in got["topics"].items()
+        if v["kind"] in ("command", "achieved", "measured_force", "state")
+    }
+    assert lockstep
+    for topic, v in got["topics"].items():
+        assert v["worst_log_time_vs_t_ns"] <= 1, topic
+    for topic, v in lockstep.items():
+        assert v["distinct_log_times"] == v["messages"] and v["steps_rise"], topic
+        assert v["last_log_time_ns"] - v["first_log_time_ns"] == round(cfg.duration * 1e9), topic
