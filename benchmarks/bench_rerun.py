@@ -9,6 +9,13 @@ this process (median and best reported), one pass split into its phases: reading
 (`read_run`), the view's computations (`load_view`: trajectory, observables, RS reference solve, norms,
 3D geometry, signals), and logging plus writing the file (`log_view` via `send_columns`). Last, the
 command as a user runs it (`hybridlab view FILE --save OUT.rrd`, a fresh process, imports included).
+
+    .venv/bin/python benchmarks/bench_rerun.py --live [--repeat 3] [--duration 20]
+
+The live view's cost (issue 19's target: under 10 % off the lockstep rate): distributed HS1 runs with the
+recorder, alternately without and with the live view streaming into an .rrd file (`run --rerun
+FILE.rrd`: the same LiveView as a viewer gets, its gRPC sink swapped for a file), in one sitting; the
+lockstep rate is steps over the nodes' wall time (`Trajectory.wall_time`), the median of each kind.
 """
 
 from __future__ import annotations
@@ -38,15 +45,48 @@ def record_run(tmp: Path, duration: float, dt: float) -> Path:
     return res.run_dir / "run.mcap"
 
 
+def live_cost(tmp: Path, duration: float, dt: float, repeat: int) -> int:
+    """Lockstep rate with and without the live view, alternating, in one sitting."""
+    from hybridlab.recorder.rerun_live import LiveView
+
+    rates: dict[str, list[float]] = {"without": [], "with": []}
+    for i in range(repeat):
+        for kind in ("without", "with"):
+            config = RunConfig(run_id=f"bench-live-{kind}-{i}", system="HS1", duration=duration, dt=dt)
+            live = LiveView(config, str(tmp / f"{config.run_id}.rrd")) if kind == "with" else None
+            res = launch(
+                config,
+                tmp,
+                on_samples=live.push if live is not None else None,
+                on_batch=live.on_batch if live is not None else None,
+            )
+            if live is not None:
+                live.close()
+            rate = config.steps / res.trajectory.wall_time
+            rates[kind].append(rate)
+            print(f"  run {i + 1} {kind:>7} the live view: {rate:7.0f} steps/s", flush=True)
+    without, with_ = statistics.median(rates["without"]), statistics.median(rates["with"])
+    slow = 1.0 - with_ / without
+    print(
+        f"HS1 t = {duration:g}, dt = {dt:g}, recorder on: median {without:.0f} steps/s without, "
+        f"{with_:.0f} with the live view: {100 * slow:+.1f} % slower (target < 10 %: "
+        f"{'meets' if slow < 0.10 else 'MISSES'} it)"
+    )
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--mcap", type=Path, help="an existing recording (default: record a new run)")
     ap.add_argument("--duration", type=float, default=20.0, help="of the recorded run (20)")
     ap.add_argument("--dt", type=float, default=1e-3, help="lockstep step of the recorded run (1e-3)")
-    ap.add_argument("--repeat", type=int, default=3, help="timed builds (3)")
+    ap.add_argument("--repeat", type=int, default=3, help="timed builds, or runs of each kind (--live) (3)")
+    ap.add_argument("--live", action="store_true", help="the live view's cost on the lockstep rate")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="bench-rerun-") as d:
         tmp = Path(d)
+        if args.live:
+            return live_cost(tmp, args.duration, args.dt, args.repeat)
         mcap = args.mcap or record_run(tmp, args.duration, args.dt)
         out = tmp / "view.rrd"
         print(f"recording {mcap}: {mcap.stat().st_size / 1e6:.1f} MB")

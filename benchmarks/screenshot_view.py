@@ -39,10 +39,11 @@ def _slug(name: str) -> str:
 def _shrink(src: Path, dst: Path, max_width: int) -> None:
     from PIL import Image
 
-    with Image.open(src) as im:
+    with Image.open(src) as shot:
+        im = shot.convert("RGB")
         if im.width > max_width:
-            im = im.resize((max_width, round(im.height * max_width / im.width)), Image.LANCZOS)
-        im.convert("RGB").quantize(colors=128).save(dst, optimize=True)  # a screenshot has few colours
+            im = im.resize((max_width, round(im.height * max_width / im.width)), Image.Resampling.LANCZOS)
+        im.quantize(colors=128).save(dst, optimize=True)  # a screenshot has few colours
 
 
 def _screenshot(viewer: rr.Viewer, path: Path, view_id: object = None) -> None:
@@ -75,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
         state = viewer.get_state()
         (recording,) = [r for r in state.recordings if r.store_id == state.active_recording]
         sim = {t.name: t for t in recording.timelines}["sim_time"]
-        at = args.time if args.time is not None else sim.end / 1e9
+        at = args.time if args.time is not None else (sim.end or 0) / 1e9
         viewer.set_time("sim_time", duration=at, play_state="paused")
         time.sleep(1.0)
         with tempfile.TemporaryDirectory() as tmp:

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from hybridlab.analysis.criteria import joint_tracking
+from hybridlab.analysis.criteria import Tracking, joint_tracking
 from hybridlab.errors import CodecError, ConfigError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
@@ -299,7 +299,7 @@ class LiveView:
             self.stream.disconnect()
 
     def _send_criteria(self) -> None:
-        tracking = {}
+        tracking: dict[tuple[str, str], Tracking] = {}
         for joint in self.joints:
             got = self._collected.get(joint)
             if got and len(got[0]) >= 2:

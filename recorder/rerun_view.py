@@ -321,8 +321,8 @@ def send_properties(
 ) -> None:
     """Name the recording and send its properties "run" and "versions" (the recording panel shows them)."""
     stream.send_recording_name(recording_name(config))
-    stream.send_property("run", rr.AnyValues(**run_properties(config, status)))
-    stream.send_property("versions", rr.AnyValues(**(versions or {}), rerun_sdk=rr.__version__))
+    stream.send_property("run", rr.AnyValues(True, **run_properties(config, status)))
+    stream.send_property("versions", rr.AnyValues(True, **(versions or {}), rerun_sdk=rr.__version__))
 
 
 def _about(data: ViewData) -> str:
