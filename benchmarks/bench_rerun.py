@@ -60,11 +60,14 @@ def live_cost(tmp: Path, duration: float, dt: float, repeat: int) -> int:
                 on_samples=live.push if live is not None else None,
                 on_batch=live.on_batch if live is not None else None,
             )
+            busy = ""
             if live is not None:
                 live.close()
+                share = live.busy / res.trajectory.wall_time
+                busy = f"; the live view busy {live.busy:.2f} s ({100 * share:.0f} % of one CPU over the run)"
             rate = config.steps / res.trajectory.wall_time
             rates[kind].append(rate)
-            print(f"  run {i + 1} {kind:>7} the live view: {rate:7.0f} steps/s", flush=True)
+            print(f"  run {i + 1} {kind:>7} the live view: {rate:7.0f} steps/s{busy}", flush=True)
     without, with_ = statistics.median(rates["without"]), statistics.median(rates["with"])
     slow = 1.0 - with_ / without
     print(

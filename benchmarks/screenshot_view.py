@@ -62,6 +62,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", type=Path, required=True, help="OUT: writes OUT.png and OUT-VIEW.png")
     ap.add_argument("--time", type=float, help="sim_time of the time cursor [s] (default: the end)")
     ap.add_argument("--tabs", action="store_true", help="also shoot the viewer with each tab active")
+    ap.add_argument("--tab", action="append", default=[], help="only the tabs whose name has this (--tabs)")
     ap.add_argument("--view", action="append", default=[], help="also shoot views whose name has this")
     ap.add_argument("--max-width", type=int, default=1400, help="of the saved PNGs [px] (1400)")
     ap.add_argument("--port", type=int, default=9877, help="loopback port of the headless viewer (9877)")
@@ -98,13 +99,15 @@ def main(argv: list[str] | None = None) -> int:
                     if box.get("container_kind") != "Tabs":
                         continue
                     for tab in box.get("contents", []):
+                        name = layout.get(tab, {}).get("ContainerBlueprint", {}).get("display_name", tab)
+                        if args.tab and not any(w.lower() in name.lower() for w in args.tab):
+                            continue
                         viewer.set_blueprint(
                             {path: {"ContainerBlueprint": {"active_tab": tab}}},
                             of="recording",
                             mode="partial",
                         )
                         time.sleep(1.0)
-                        name = layout.get(tab, {}).get("ContainerBlueprint", {}).get("display_name", tab)
                         shoot(args.out.with_name(f"{args.out.name}-tab-{_slug(name)}.png"))
     finally:
         viewer.quit()

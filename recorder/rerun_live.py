@@ -127,6 +127,7 @@ class LiveView:
         ]
         self.send.static("about", rr.TextDocument("\n".join(about) + "\n", media_type=rr.MediaType.MARKDOWN))
         self.sent = 0  # state samples sent
+        self.busy = 0.0  # s spent decoding and logging (push and close), this process's share of the cost
         self._batches: list[bytes] = []
         self._kinds: dict[str, str | None] = {}  # key -> signal kind, None for any other message
         self._signals: dict[tuple[str, str], _Signals] = {}
@@ -151,11 +152,13 @@ class LiveView:
     def push(self, steps: list[int], states: dict[str, list[np.ndarray]]) -> None:
         """Log the samples at `steps` (states[role][i] is role's state at steps[i]) and the signals
         of the batches received since the last push."""
+        started = time.perf_counter()
         if steps:
             self._push_states(steps, states)
         self._push_signals()
         if self.reference is not None and time.monotonic() - self._norms_at > NORMS_PERIOD:
             self._push_norms()
+        self.busy += time.perf_counter() - started
 
     def _push_states(self, steps: list[int], states: dict[str, list[np.ndarray]]) -> None:
         t = np.asarray(steps, dtype=float) * self.config.dt
@@ -287,6 +290,7 @@ class LiveView:
 
     def close(self) -> None:
         """Send what is left (signals, norms, the payload's path, the criteria table) and end the stream."""
+        started = time.perf_counter()
         try:
             self._push_signals()
             if self.reference is not None:
@@ -297,6 +301,7 @@ class LiveView:
         finally:
             self.stream.flush()
             self.stream.disconnect()
+            self.busy += time.perf_counter() - started
 
     def _send_criteria(self) -> None:
         tracking: dict[tuple[str, str], Tracking] = {}

@@ -727,7 +727,7 @@ def blueprint(layout: Layout) -> rrb.Blueprint:
                 rrb.Vertical(
                     actuator,
                     rrb.TextDocumentView(origin="/criteria", name=layout.criteria_name),
-                    row_shares=[3, 1] if len(joints) == 1 else [4, 1],
+                    row_shares=[3, 1] if len(joints) == 1 else [2, 1],  # 3 or 6 table rows
                     name="command vs achieved",
                 )
             )
