@@ -1,7 +1,8 @@
 """`hybridlab view FILE.mcap [--save OUT.rrd] [--scale S]`: a recorded run in Rerun.
 
-Without --save the Rerun viewer is spawned and the run streamed into it; with --save nothing is shown
-and the .rrd file is written (open it later with `rerun OUT.rrd`). Library errors (ConfigError,
+Without --save the Rerun viewer (the `rerun` beside this Python, else on PATH) is spawned and the run
+streamed into it; with --save nothing is shown and the .rrd file is written (open it later with
+`rerun OUT.rrd`). Library errors (ConfigError,
 RunError) reach `hybridlab.cli.main`, which prints them as one line.
 """
 
@@ -26,12 +27,19 @@ def _scale(text: str) -> float:
     return v
 
 
+def _rrd(text: str) -> Path:
+    path = Path(text)
+    if path.suffix != ".rrd":
+        raise argparse.ArgumentTypeError(f"--save {text!r}: expected a file name ending in .rrd")
+    return path
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     """The subcommand `view`."""
     v = sub.add_parser("view", help="show a recorded run in Rerun (or --save it as an .rrd file)")
     v.add_argument("file", type=Path, help="the run's MCAP recording (runs/<id>/run.mcap)")
     v.add_argument(
-        "--save", type=Path, metavar="OUT.rrd", help="write an .rrd file instead of opening a viewer"
+        "--save", type=_rrd, metavar="OUT.rrd", help="write an .rrd file instead of opening a viewer"
     )
     v.add_argument(
         "--scale",

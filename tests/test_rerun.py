@@ -242,6 +242,7 @@ def test_bad_input_gives_one_line_errors(
     not_mcap.write_text("not a recording\n")
     torn = tmp_path / "torn.mcap"
     torn.write_bytes(run.mcap.read_bytes()[:40])
+    (tmp_path / "dir.rrd").mkdir()
     no_run = tmp_path / "empty.mcap"
     with open(no_run, "wb") as f:
         w = Writer(f)
@@ -252,7 +253,8 @@ def test_bad_input_gives_one_line_errors(
         ([str(not_mcap), "--save", str(tmp_path / "a.rrd")], "not an MCAP file"),
         ([str(torn), "--save", str(tmp_path / "a.rrd")], "torn.mcap"),
         ([str(no_run), "--save", str(tmp_path / "a.rrd")], "configuration"),
-        ([str(run.mcap), "--save", str(tmp_path)], "is a directory"),
+        ([str(run.mcap), "--save", str(tmp_path / "dir.rrd")], "is a directory"),
+        ([str(run.mcap), "--save", str(tmp_path / "t.txt")], "ending in .rrd"),
         ([str(run.mcap), "--scale", "0", "--save", str(tmp_path / "a.rrd")], "--scale"),
         ([str(run.mcap), "--scale", "abc", "--save", str(tmp_path / "a.rrd")], "--scale"),
     ]
