@@ -4,13 +4,14 @@ Two feeds from the coordinator (in the launching process, off the critical path)
 
 - the nodes' sampled states (NodeState, every dt_out; `on_samples`): the crane, the interface poses
   and the running error norms against a monolithic RS solve made before the run starts;
-- every node's Batch of the messages it sent (`on_batch`, the same bytes the recorder gets, one put per
-  50 steps): the actuator's command and achieved motion, the synchronisation subspace, the tracking
-  indicator and the measured forces, on every step.
+- every node's Batch of the messages it sent (`on_batch`, what the recorder gets, one put per 50
+  steps, decoded once by the coordinator, which also gathers the criteria's signals from it): the
+  actuator's command and achieved motion, the synchronisation subspace, the tracking indicator and the
+  measured forces, on every step.
 
-`on_batch` only keeps the bytes (zenoh's thread); decoding and logging happen in `push`, which the
-coordinator calls on its own thread between its checks (at most every 0.1 s), with the same logging
-code as `hybridlab view` (`recorder.rerun_view`) and send_columns. The running norms, which need the
+`on_batch` only keeps the Batch (zenoh's thread); decoding its messages and logging happen in `push`,
+which the coordinator calls on its own thread between its checks (at most every 0.1 s), with the same
+logging code as `hybridlab view` (`recorder.rerun_view`) and send_columns. The running norms, which need the
 whole run so far, are recomputed at most once a second (NORMS_PERIOD). `close` sends the last of it,
 the criteria table J1-J3 and TI, and the payload's path. The cost on the lockstep rate is measured by
 `benchmarks/bench_rerun.py --live` (benchmarks/README.md).
@@ -128,7 +129,7 @@ class LiveView:
         self.send.static("about", rr.TextDocument("\n".join(about) + "\n", media_type=rr.MediaType.MARKDOWN))
         self.sent = 0  # state samples sent
         self.busy = 0.0  # s spent decoding and logging (push and close), this process's share of the cost
-        self._batches: list[bytes] = []
+        self._batches: list[msg.Batch] = []
         self._kinds: dict[str, str | None] = {}  # key -> signal kind, None for any other message
         self._signals: dict[tuple[str, str], _Signals] = {}
         self._next: dict[tuple[str, str], int] = {}  # (kind, joint) -> first step not yet logged
@@ -145,9 +146,9 @@ class LiveView:
 
     # ---- feeds ----
 
-    def on_batch(self, data: bytes) -> None:
-        """A node's Batch as it arrived (zenoh's thread): kept for `push`."""
-        self._batches.append(data)
+    def on_batch(self, batch: msg.Batch) -> None:
+        """A node's Batch as it arrived (the coordinator decodes it, in zenoh's thread): kept for `push`."""
+        self._batches.append(batch)
 
     def push(self, steps: list[int], states: dict[str, list[np.ndarray]]) -> None:
         """Log the samples at `steps` (states[role][i] is role's state at steps[i]) and the signals
@@ -190,12 +191,7 @@ class LiveView:
     def _decode(self) -> None:
         batches, self._batches = self._batches, []
         run = self.config.run_id
-        for data in batches:
-            try:
-                batch = codec.decode("batch", data)
-            except CodecError:
-                continue
-            assert isinstance(batch, msg.Batch)
+        for batch in batches:
             for key, payload in zip(batch.keys, batch.payloads, strict=True):
                 kind = self._kinds.get(key, "")
                 if kind == "":
