@@ -359,6 +359,7 @@ def run_command(args: argparse.Namespace) -> int:
             progress=lambda step, t: (references.start(), bar(step, t)),
             record=not args.no_record,
             on_samples=live.push if live is not None else None,
+            on_batch=live.on_batch if live is not None else None,
             status=bar.status,
         )
     except AbortError as e:

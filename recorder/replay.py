@@ -199,7 +199,7 @@ def trajectory_from_recording(rec: Recording) -> RecordedTrajectory:
     overruns = [x.message.overruns for x in rec.order if isinstance(x.message, msg.Done)]
     wall = max(walls) if walls else 0.0
     if not wall > 0:
-        span = [x.log_time for x in rec.order]
+        span = [x.publish_time for x in rec.order]  # the wall clock (log time is sim time)
         wall = max(1e-9, (max(span) - min(span)) * 1e-9) if span else 1e-9
     return RecordedTrajectory(
         config,
