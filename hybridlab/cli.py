@@ -195,6 +195,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="FILE",
         help="with --system linear: JSON of the linear structure (paper-notes N15; default: its defaults)",
     )
+    r.add_argument(
+        "--specimen",
+        type=Path,
+        metavar="MAPPING",
+        help="the physical specimen as a co-simulation FMU: JSON of its mapping (README, 'Your own FMU')",
+    )
     add_lab_args(r)
 
     d = sub.add_parser(

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from hybridlab.errors import ConfigError
+from hybridlab.nodes.fmu_mapping import FmuMapping
 from hybridlab.nodes.lab import ACTUATORS, COMPENSATORS, Lab
 
 
@@ -18,6 +19,12 @@ def add_lab_args(p: argparse.ArgumentParser, *, delay: bool = True) -> None:
     if delay:
         g.add_argument("--delay", type=float, metavar="S", help="transport delay before the controller [s]")
     g.add_argument("--actuator", choices=ACTUATORS, help="actuator model (pi-smd, the paper's)")
+    g.add_argument(
+        "--actuator-fmu",
+        type=Path,
+        metavar="MAPPING",
+        help="every channel's actuator a co-simulation FMU: JSON of its mapping (sets --actuator fmu)",
+    )
     g.add_argument("--compensation", choices=COMPENSATORS, help="delay compensation (none)")
     g.add_argument("--compensation-delay", type=float, metavar="S", help="delay the compensator assumes [s]")
     g.add_argument(
@@ -64,9 +71,14 @@ def lab_from_args(args: argparse.Namespace) -> Lab:
         except json.JSONDecodeError as e:
             raise ConfigError(f"--lab {path}: not valid JSON ({e.msg} at line {e.lineno})") from None
         lab = Lab.from_dict(data)
+    fmu_file = getattr(args, "actuator_fmu", None)
+    fmu = FmuMapping.load(fmu_file, "--actuator-fmu") if fmu_file is not None else None
+    if fmu is not None and args.actuator not in (None, "fmu"):
+        raise ConfigError(f"--actuator-fmu {fmu_file}: with --actuator {args.actuator}, not fmu")
     flags = {
         "delay": getattr(args, "delay", None),
-        "actuator": args.actuator,
+        "actuator": "fmu" if fmu is not None else args.actuator,
+        "fmu": fmu,
         "compensation": args.compensation,
         "compensation_delay": args.compensation_delay,
         "displacement_noise": args.displacement_noise,

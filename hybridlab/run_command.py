@@ -56,7 +56,16 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         limits=limits,
         lab=lab_from_args(args),
         params=params,
+        specimen=specimen_from_args(args),
     )
+
+
+def specimen_from_args(args: argparse.Namespace) -> object:
+    """The FMU mapping of `--specimen FILE` (its fmu path relative to the file's folder); None without."""
+    from hybridlab.nodes.fmu_mapping import FmuMapping
+
+    path = getattr(args, "specimen", None)
+    return FmuMapping.load(path, "--specimen") if path is not None else None
 
 
 def _zenoh_conf(mode: str, listen: list[str], connect: list[str]):  # type: ignore[no-untyped-def]
@@ -201,9 +210,10 @@ def linear_summary(config: RunConfig, traj: object) -> list[str]:
 
 
 def run_command(args: argparse.Namespace) -> int:
+    from hybridlab.nodes.fmu import resolve_run
     from hybridlab.nodes.launcher import launch
 
-    config = config_from_args(args)
+    config = resolve_run(config_from_args(args))  # every FMU checked against its modelDescription
     bar = _Bar(config)
     print(
         f"run {config.run_id}: {config.system}, Omega = {config.params.excitation.Omega}, "

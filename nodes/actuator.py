@@ -55,9 +55,9 @@ class ActuatorNode(StepNode):
             cmd = [self.start[j]["command"] for j in self.joints]
             u0, v0 = np.concatenate([c[:3] for c in cmd]), np.concatenate([c[3:6] for c in cmd])
             self.lab = LabChannels(config.lab, self.joints, u0, v0, config.dt)
-            sc = self.lab.servo_cols
-            self.x[0, sc] = u0[sc] + self.lab.servo_out[0]
-            self.x[1, sc] = self.lab.servo_out[1]
+            sc = self.lab.stroke_cols  # servo-hydraulic and FMU channels
+            self.x[0, sc] = u0[sc] + self.lab.stroke_out[0]
+            self.x[1, sc] = self.lab.stroke_out[1]
             warm_up(self.lab)
         # compile (or load from numba's cache) before the run, not during its first step
         poly.warm_up()
@@ -151,8 +151,8 @@ class ActuatorNode(StepNode):
             cmd = [self._command_at_start(inputs, j) for j in joints]
             u, v = np.concatenate([c[:3] for c in cmd]), np.concatenate([c[3:6] for c in cmd])
             self.lab.initial(cols, u, v)
-            sc = cols[self.lab.is_servo(cols)]
-            self.acc[sc] = self.lab.servo_out[2, np.searchsorted(self.lab.servo_cols, sc)]
+            sc = cols[self.lab.is_stroke(cols)]
+            self.acc[sc] = self.lab.stroke_out[2, np.searchsorted(self.lab.stroke_cols, sc)]
         for s in self.inputs:
             if not s.lagged and s in inputs:
                 self.history[s].append(np.asarray(inputs[s], dtype=float))
@@ -197,19 +197,20 @@ class ActuatorNode(StepNode):
             self.x[:, cols], self.acc[cols] = x, acc
 
     def _step_lab(self, k: int, joints: tuple[str, ...], cols: np.ndarray, inputs: Rows) -> None:
-        """A lab's channels: compensator, delay, sensor, and the paper's or a servo-hydraulic actuator."""
+        """A lab's channels: compensator, delay, sensor, and the paper's, a servo-hydraulic or an FMU's
+        actuator."""
         assert self.lab is not None
         rows = [np.asarray(inputs[self.source[j][0]])[self.source[j][1]] for j in joints]
         lagged = any(self.source[j][0].lagged for j in joints)
         u, v = np.concatenate([r[:3] for r in rows]), np.concatenate([r[3:6] for r in rows])
         coef = self.lab.command(k, cols, u, v, lagged, self.x[0, cols])
-        servo = self.lab.is_servo(cols)
-        pc = cols[~servo]
+        stroke = self.lab.is_stroke(cols)
+        pc = cols[~stroke]
         if pc.size:
             x, acc = np.ascontiguousarray(self.x[:, pc]), np.empty(pc.size)
-            advance(self.config.dt, self.m, x, np.ascontiguousarray(coef[~servo]), self.gains, acc)
+            advance(self.config.dt, self.m, x, np.ascontiguousarray(coef[~stroke]), self.gains, acc)
             self.x[:, pc], self.acc[pc] = x, acc
-        if servo.any():
-            out, sel = self.lab.advance_servo(cols, coef, self.m)
+        if stroke.any():
+            out, sel = self.lab.advance_strokes(k, cols, coef, self.m)
             sc = cols[sel]
             self.x[0, sc], self.x[1, sc], self.acc[sc] = out[0], out[1], out[2]

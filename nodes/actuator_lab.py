@@ -1,5 +1,7 @@
 """The actuator node's channels as a lab has them (issue 7): command -> compensator -> transport delay
--> controller, with a displacement sensor in the loop and the paper's or a servo-hydraulic actuator.
+-> controller, with a displacement sensor in the loop and the paper's, a servo-hydraulic or an FMU's
+actuator (issue 20: a co-simulation FMU of one channel's plant, stroke command in, achieved stroke,
+rate and acceleration out; `hybridlab.nodes.fmu`).
 
 Everything here works in the actuator's stroke, the channel's pose less the pose it was installed at
 (the initial command), as a lab zeroes its actuators with the specimen in place (paper-notes N16).
@@ -16,7 +18,9 @@ import numpy as np
 from hybridlab.mechanics import servo_hydraulic as servo
 from hybridlab.nodes import inputs as poly
 from hybridlab.nodes.compensation import AdaptiveTimeSeries, DelayLine, Horiuchi
-from hybridlab.nodes.lab import Lab
+from hybridlab.nodes.fmu import FmuUnit
+from hybridlab.nodes.fmu_mapping import ACTUATOR_OUTPUTS
+from hybridlab.nodes.lab import ChannelLab, Lab
 from hybridlab.nodes.sensors import noise_source, read
 
 CHANNELS = ("x", "y", "delta")
@@ -57,7 +61,15 @@ class LabChannels:
         self.xs = np.zeros((servo.N_STATE, len(self.servo_cols)))
         for n, col in enumerate(self.servo_cols):  # at rest on its command (relative: at 0, moving at v0)
             self.xs[:, n] = servo.rest_on_ramp(self.A, self.B, 0.0, self.start_v[col])
-        self.servo_out = self.C @ self.xs
+        self.fmu_cols = np.array([i for i, c in enumerate(s) if c.actuator == "fmu"], dtype=int)
+        self.fmus = [_FmuChannel(s[c], self.names[c], CHANNELS[c % 3]) for c in self.fmu_cols]
+        # The channels driven in their stroke (servo-hydraulic and FMU), their outputs (stroke, rate,
+        # acceleration) at t = 0
+        self.stroke_cols = np.sort(np.concatenate([self.servo_cols, self.fmu_cols]))
+        self.stroke_out = np.zeros((3, len(self.stroke_cols)))
+        self.stroke_out[:, np.searchsorted(self.stroke_cols, self.servo_cols)] = self.C @ self.xs
+        for col, f in zip(self.fmu_cols, self.fmus, strict=True):
+            self.stroke_out[:, np.searchsorted(self.stroke_cols, col)] = f.start()
         self.rng = noise_source(lab.seed, "actuator")
         self.groups: dict[tuple[int, ...], _Group] = {}
 
@@ -65,8 +77,9 @@ class LabChannels:
     def servo_state_names(self) -> tuple[str, ...]:
         return tuple(f"{self.names[c]}.servo_{v}" for v in servo.STATE_NAMES for c in self.servo_cols)
 
-    def is_servo(self, cols: np.ndarray) -> np.ndarray:
-        return np.isin(cols, self.servo_cols)
+    def is_stroke(self, cols: np.ndarray) -> np.ndarray:
+        """Which of `cols` are driven in their stroke (servo-hydraulic or FMU), not by the PI loop."""
+        return np.isin(cols, self.stroke_cols)
 
     def _group(self, cols: np.ndarray) -> _Group:
         key = tuple(int(c) for c in cols)
@@ -103,7 +116,7 @@ class LabChannels:
         """The polynomial (len(cols), 6) the controllers of `cols` follow over step k -> k+1.
 
         u, v: the newest command sample (at t_k+1, or at t_k if `lagged`); x_p: the achieved poses at t_k.
-        Servo-hydraulic columns get their stroke, the paper's actuator its absolute pose.
+        Servo-hydraulic and FMU columns get their stroke, the paper's actuator its absolute pose.
         """
         g = self._group(cols)
         stroke = x_p - self.offset[cols]
@@ -123,21 +136,54 @@ class LabChannels:
         g.last = (uh, vh)
         coef = g.delay(k, coef)
         coef[:, 0] -= reading - stroke  # the controller acts on what its sensor reads
-        pi = ~self.is_servo(cols)
+        pi = ~self.is_stroke(cols)
         coef[pi, 0] += self.offset[cols][pi]
         return np.ascontiguousarray(coef)
 
-    def advance_servo(self, cols: np.ndarray, coef: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """Step the servo-hydraulic columns among `cols`; their (pose, rate, acceleration) (3, n) and
-        which of `cols` they are."""
-        sel = self.is_servo(cols)
-        where = np.searchsorted(self.servo_cols, cols[sel])
-        x = np.ascontiguousarray(self.xs[:, where])
-        out = np.empty((3, len(where)))
-        servo.advance(self.dt, m, x, np.ascontiguousarray(coef[sel]), self.A, self.B, self.C, out)
-        self.xs[:, where] = x
-        out[0] += self.offset[cols[sel]]
+    def advance_strokes(
+        self, k: int, cols: np.ndarray, coef: np.ndarray, m: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Step the servo-hydraulic and FMU columns among `cols` over step k (coef: the stroke
+        polynomials of `cols`); their (pose, rate, acceleration) (3, n) and which of `cols` they are."""
+        sel = self.is_stroke(cols)
+        mine = cols[sel]
+        out = np.empty((3, len(mine)))
+        hydraulic = np.isin(mine, self.servo_cols)
+        if hydraulic.any():
+            where = np.searchsorted(self.servo_cols, mine[hydraulic])
+            x = np.ascontiguousarray(self.xs[:, where])
+            o = np.empty((3, len(where)))
+            rows = np.ascontiguousarray(coef[sel][hydraulic])
+            servo.advance(self.dt, m, x, rows, self.A, self.B, self.C, o)
+            self.xs[:, where] = x
+            out[:, hydraulic] = o
+        for n in np.nonzero(~hydraulic)[0]:
+            f = self.fmus[int(np.searchsorted(self.fmu_cols, mine[n]))]
+            out[:, n] = f.step(k * self.dt, self.dt, coef[sel][n])
+        out[0] += self.offset[mine]
         return out, sel
+
+
+class _FmuChannel:
+    """One channel's plant as an FMU: the stroke command's polynomial in, (stroke, rate, acceleration)
+    out, in the channel's unit."""
+
+    def __init__(self, setting: ChannelLab, name: str, channel: str) -> None:
+        assert setting.fmu is not None
+        self.unit = FmuUnit(setting.fmu, "actuator", (channel,), f"lab channel {name}", name)
+        ports = setting.fmu.outputs
+        self.order = [next(i for i, p in enumerate(ports) if p.interface == q) for q in ACTUATOR_OUTPUTS]
+
+    def start(self) -> np.ndarray:
+        """(stroke, rate, acceleration) at t = 0, the FMU resting on a zero stroke command."""
+        self.unit.set_inputs(np.zeros(1), 0.0)
+        return self.unit.outputs(0.0)[self.order]
+
+    def step(self, t: float, dt: float, coef: np.ndarray) -> np.ndarray:
+        self.unit.set_polynomials(coef[None, :], t)
+        self.unit.do_step(t, dt)
+        self.unit.set_inputs(np.array([poly.value(coef[None, :], dt)[0]]), t + dt)
+        return self.unit.outputs(t + dt)[self.order]
 
 
 def warm_up(lab: LabChannels) -> None:

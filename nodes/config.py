@@ -18,6 +18,7 @@ from hybridlab.errors import ConfigError
 from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.splits import SPLITS
+from hybridlab.nodes.fmu_mapping import FmuMapping
 from hybridlab.nodes.lab import Lab
 
 
@@ -91,6 +92,9 @@ class RunConfig:
     params: CraneParameters = field(default_factory=CraneParameters)
     # A configured structure instead of the crane (system "linear", paper-notes N15); None = the crane.
     structure: LinearStructure | None = None
+    # The physical specimen as a co-simulation FMU (issue 20; `hybridlab.nodes.fmu_mapping`); None: the
+    # built-in substructure.
+    specimen: FmuMapping | None = None
 
     def __post_init__(self) -> None:
         problems: list[str] = []
@@ -124,6 +128,8 @@ class RunConfig:
                     )
         if not problems and isinstance(self.lab, Lab):
             problems += _lab_problems(self)
+        if not problems and self.specimen is not None:
+            problems += _specimen_problems(self)
         if self.extrapolation is not None and (
             self.extrapolation not in (0, 1, 2) or isinstance(self.extrapolation, bool)
         ):
@@ -165,6 +171,7 @@ class RunConfig:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["lab"] = self.lab.to_dict()
+        d["specimen"] = self.specimen.to_dict() if self.specimen is not None else None
         return d
 
     def to_json(self) -> str:
@@ -209,12 +216,18 @@ class RunConfig:
             None,
             lambda d: None if d is None else _build(LinearStructure, d, "structure", problems),
         )
+        specimen = section(  # null: the built-in physical substructure
+            "specimen", None, lambda d: None if d is None else FmuMapping.from_dict(d, "specimen")
+        )
         if "run_id" not in data:
             problems.append("missing key 'run_id'")
         if problems:
             raise ConfigError(problems)
-        kwargs = {k: v for k, v in data.items() if k not in ("params", "limits", "lab", "structure")}
-        return RunConfig(**kwargs, limits=limits, lab=lab, params=params, structure=structure)
+        built = ("params", "limits", "lab", "structure", "specimen")
+        kwargs = {k: v for k, v in data.items() if k not in built}
+        return RunConfig(
+            **kwargs, limits=limits, lab=lab, params=params, structure=structure, specimen=specimen
+        )
 
     @staticmethod
     def load(path: Path) -> RunConfig:
@@ -268,6 +281,21 @@ def _lab_problems(config: RunConfig) -> list[str]:
                 f"frequency {nyquist:g} Hz of dt = {config.dt!r}"
             )
     return out
+
+
+def _specimen_problems(config: RunConfig) -> list[str]:
+    """What the specimen's mapping gets wrong about this run's physical role (no FMU opened here: that is
+    `hybridlab.nodes.fmu.resolve`, before the run starts)."""
+    from hybridlab.nodes.plan import plan_of
+
+    spec = config.specimen
+    if not isinstance(spec, FmuMapping):
+        return [f"specimen = {spec!r} must be an FMU mapping {{fmu, inputs, outputs, parameters}}"]
+    plan = plan_of(config.system)
+    if "physical" not in plan.roles:
+        return [f"specimen: {config.system} has no physical role"]
+    joints = tuple(j for s in plan.inputs("physical") if s.kind == "achieved" for j in s.joints)
+    return spec.interface_problems("specimen", joints, "specimen")
 
 
 def new_run_id(system: str) -> str:

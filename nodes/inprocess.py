@@ -20,6 +20,10 @@ from hybridlab.nodes.trajectory import Trajectory
 def make_node(config: RunConfig, role: str) -> StepNode:
     if role == "actuator":
         return ActuatorNode(config)
+    if role == "physical" and config.specimen is not None:  # the specimen as an FMU (issue 20)
+        from hybridlab.nodes.fmu_specimen import FmuSpecimenNode
+
+        return FmuSpecimenNode(config)
     return SubstructureNode(config, role)
 
 

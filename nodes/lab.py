@@ -15,8 +15,9 @@ from typing import Any
 
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.servo_hydraulic import ServoHydraulic
+from hybridlab.nodes.fmu_mapping import FmuMapping
 
-ACTUATORS = ("pi-smd", "servo-hydraulic")
+ACTUATORS = ("pi-smd", "servo-hydraulic", "fmu")
 COMPENSATORS = ("none", "horiuchi", "ats")
 CHANNELS = ("x", "y", "delta")
 
@@ -39,7 +40,8 @@ class ChannelLab:
     """One interface channel's imperfections.
 
     delay: pure transport delay between the command and the actuator's controller [s];
-    actuator: "pi-smd" (the paper's, Eqs. 73-74) or "servo-hydraulic" (`mechanics.servo_hydraulic`);
+    actuator: "pi-smd" (the paper's, Eqs. 73-74), "servo-hydraulic" (`mechanics.servo_hydraulic`) or
+    "fmu" (a co-simulation FMU, `fmu` its mapping: `hybridlab.nodes.fmu_mapping`);
     displacement_noise / force_noise: standard deviation of white sensor noise, one sample per step;
     displacement_adc / force_adc: the sensors' converters (None: ideal);
     force_filter: cutoff [Hz] of the lab's second-order Butterworth filter on the measured force;
@@ -56,6 +58,7 @@ class ChannelLab:
     force_filter: float | None = None
     compensation: str = "none"
     compensation_delay: float | None = None
+    fmu: FmuMapping | None = None
 
     def problems(self, where: str) -> list[str]:
         out: list[str] = []
@@ -75,6 +78,12 @@ class ChannelLab:
         number("compensation_delay", self.compensation_delay, optional=True)
         if self.actuator not in ACTUATORS:
             out.append(f"{where}.actuator = {self.actuator!r} (expected one of {', '.join(ACTUATORS)})")
+        if self.actuator == "fmu" and not isinstance(self.fmu, FmuMapping):
+            out.append(f"{where}.actuator = 'fmu' needs {where}.fmu, the FMU's mapping (--actuator-fmu FILE)")
+        elif self.fmu is not None and self.actuator != "fmu":
+            out.append(f"{where}.fmu is set, but {where}.actuator = {self.actuator!r}, not 'fmu'")
+        if isinstance(self.fmu, FmuMapping):
+            out += self.fmu.interface_problems("actuator", (), f"{where}.fmu")
         if self.compensation not in COMPENSATORS:
             out.append(
                 f"{where}.compensation = {self.compensation!r} (expected one of {', '.join(COMPENSATORS)})"
@@ -159,7 +168,8 @@ class Lab:
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        d["channels"] = {n: asdict(c) for n, c in self.channels}
+        d["default"] = _channel_dict(self.default)
+        d["channels"] = {n: _channel_dict(c) for n, c in self.channels}
         return d
 
     @staticmethod
@@ -209,6 +219,12 @@ class Lab:
         return Lab(**kwargs)
 
 
+def _channel_dict(c: ChannelLab) -> dict[str, Any]:
+    d = asdict(c)
+    d["fmu"] = c.fmu.to_dict() if c.fmu is not None else None
+    return d
+
+
 def _channel(data: Any, where: str, problems: list[str]) -> ChannelLab:
     if not isinstance(data, dict):
         problems.append(f"{where} must be an object, got {data!r}")
@@ -223,6 +239,11 @@ def _channel(data: Any, where: str, problems: list[str]) -> ChannelLab:
                 problems.append(f"{where}.{k} = {v!r} must be an object {{range, bits}}")
             else:
                 kwargs[k] = Adc(**v)
+        elif k == "fmu" and v is not None:
+            try:
+                kwargs[k] = FmuMapping.from_dict(v, f"{where}.fmu")
+            except ConfigError as e:
+                problems.extend(e.problems)
         else:
             kwargs[k] = v
     ch = ChannelLab(**kwargs)
