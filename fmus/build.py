@@ -215,7 +215,9 @@ def build(
                 "modelDescription.xml",
                 model_description(model, guid, model_exchange_only=model_exchange_only),
             )
-            z.write(lib, f"binaries/{platform or this_platform()}/{name}.so")
+            target = platform or this_platform()
+            ext = ".dll" if target.startswith("win") else ".dylib" if "darwin" in target else ".so"
+            z.write(lib, f"binaries/{target}/{name}{ext}")
             for src in ("slave2.c", "slave2.h", f"{name}.c"):
                 z.write(HERE / src, f"documentation/sources/{src}")  # (not FMI sources: no buildDescription)
     return fmu

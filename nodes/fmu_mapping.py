@@ -70,6 +70,13 @@ class FmuMapping:
     state: tuple[tuple[str, str], ...] = ()
     model: FmuModel | None = None
 
+    def __post_init__(self) -> None:
+        # one order for each (by name), that of the mapping's JSON form with sorted keys
+        for name in ("inputs", "outputs"):
+            object.__setattr__(self, name, tuple(sorted(getattr(self, name), key=lambda p: p.variable)))
+        for name in ("parameters", "state"):
+            object.__setattr__(self, name, tuple(sorted(getattr(self, name))))
+
     @property
     def label(self) -> str:
         """How a message names this FMU: its model name (once known) and its file."""

@@ -40,6 +40,7 @@ import zenoh
 from hybridlab.errors import CodecError, ConfigError, RunError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
+from hybridlab.nodes.fmu_mapping import fmu_metadata
 from hybridlab.recorder.mcap_writer import CHUNK_SIZE, RunWriter
 
 ROLE = "recorder"
@@ -188,6 +189,8 @@ def record(
     started = time.monotonic()
     try:
         writer.add_run_metadata(run_id, config_json, config_hash)
+        for name, data in fmu_metadata(config_json).items():  # each FMU's name, guid, version (issue 20)
+            writer.add_metadata(name, data)
         try:
             session = zenoh.open(conf)
         except zenoh.ZError as e:

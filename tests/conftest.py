@@ -10,6 +10,7 @@ import subprocess
 import sys
 import threading
 from collections.abc import Callable, Iterator
+from pathlib import Path
 
 import pytest
 
@@ -125,3 +126,18 @@ def make_config_router() -> Iterator[Callable[..., str]]:
         yield lambda config_file, users_file, env=None: stack.enter_context(
             config_router_process(config_file, users_file, env)
         )
+
+
+@pytest.fixture(scope="session")
+def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The example FMUs (fmus/build.py) built once into a temporary folder: linear_specimen.fmu,
+    servo_hydraulic.fmu, and the faulty ones of the edge tests (linear_specimen-win64.fmu, filed for
+    another platform; linear_specimen-me.fmu, model exchange only)."""
+    out = tmp_path_factory.mktemp("fmus")
+    script = Path(__file__).resolve().parents[1] / "fmus" / "build.py"
+    variants = ([], ["--suffix=-win64", "--platform=win64"], ["--suffix=-me", "--model-exchange-only"])
+    for extra in variants:
+        model = ["--model", "linear_specimen"] if extra else []
+        cmd = [sys.executable, str(script), "--out", str(out), *model, *extra]
+        subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    return out
