@@ -12,10 +12,12 @@ against; `bench_ring.py` also has the callback-on-one-CPU ring).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from bench_ring import ring_rate  # beside this file: the bare zenoh ring
 
@@ -50,6 +52,73 @@ def main() -> None:
     print(f"same steps in-process  {cfg.steps / one.wall_time:8,.0f} steps/s  (physics only)")
     print(f"bare 3-process ring    {ring:8,.0f} steps/s  (transport only)")
     print(f"distributed (recorded) / bare ring = {dist / ring:.2f}")
+    for line in fmu_step_costs(cfg.steps):
+        print(line)
+
+
+def fmu_step_costs(steps: int) -> list[str]:
+    """The cost of a step of an FMU role against the built-in role it replaces (issue 20), each node
+    stepped alone in this process on the same synthetic inputs (a 1.75 rad/s sine): the linear
+    structure's specimen (physical role) and HS1's three servo-hydraulic channels (actuator role). The
+    example FMUs are built by fmus/build.py into a temporary folder first."""
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from hybridlab.mechanics.linear import LinearStructure
+    from hybridlab.nodes.base import initial_interface
+    from hybridlab.nodes.config import RunConfig
+    from hybridlab.nodes.fmu import resolve_run
+    from hybridlab.nodes.fmu_mapping import FmuMapping
+    from hybridlab.nodes.inprocess import make_node
+    from hybridlab.nodes.lab import ChannelLab, Lab
+
+    root = Path(__file__).resolve().parents[1]
+
+    def mapping(name: str, out: Path) -> FmuMapping:
+        data = json.loads((root / "fmus" / f"{name}.json").read_text())
+        data["fmu"] = str(out / f"{name}.fmu")
+        return FmuMapping.from_dict(data, name)
+
+    def cost(cfg: RunConfig, role: str) -> float:
+        """us per step of `role` over `steps` steps."""
+        node = make_node(cfg, role)
+        start = initial_interface(node.system, node.y0, node.p)
+        w, dt, stage = 1.75, cfg.dt, node.stages[0]
+
+        def rows_at(t: float) -> dict[Any, np.ndarray]:
+            s, c = 1e-3 * np.sin(w * t), 1e-3 * np.cos(w * t)
+            rows = {}
+            for sig in node.inputs:
+                kind = "command" if sig.kind == "command" else "achieved"
+                wave = [s, s, s, w * c, w * c, w * c] + ([-w * w * s] * 3 if kind == "achieved" else [])
+                rows[sig] = np.array([start[j][kind] for j in sig.joints]) + np.array(wave)
+            return rows
+
+        node.initial_stage(stage, rows_at(0.0))
+        inputs = [rows_at((k + 1) * dt) for k in range(steps)]
+        t0 = time.perf_counter()
+        for k in range(steps):
+            node.step_stage(k, stage, inputs[k])
+        return 1e6 * (time.perf_counter() - t0) / steps
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        build = [sys.executable, str(root / "fmus" / "build.py"), "--out", tmp]
+        subprocess.run(build, check=True, capture_output=True, timeout=300)
+        lin = RunConfig(run_id="bench-fmu", system="linear", structure=LinearStructure())
+        lin_fmu = resolve_run(lin.with_changes(specimen=mapping("linear_specimen", out)))
+        servo = RunConfig(run_id="bench-fmu", lab=Lab(default=ChannelLab(actuator="servo-hydraulic")))
+        fmu_lab = Lab(default=ChannelLab(actuator="fmu", fmu=mapping("servo_hydraulic", out)))
+        servo_fmu = resolve_run(servo.with_changes(lab=fmu_lab))
+        rows = [
+            ("linear specimen (physical)", cost(lin, "physical"), cost(lin_fmu, "physical")),
+            ("HS1 servo-hydraulic x3 (actuator)", cost(servo, "actuator"), cost(servo_fmu, "actuator")),
+        ]
+    lines = [f"FMU step against the built-in one, each node alone, {steps} steps:"]
+    lines += [f"  {name:<34} built-in {a:7.1f} us   FMU {b:7.1f} us   ({b / a:.1f}x)" for name, a, b in rows]
+    return lines
 
 
 if __name__ == "__main__":
