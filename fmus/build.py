@@ -1,12 +1,14 @@
-"""Build the example FMUs (FMI 2.0 co-simulation) from their C sources in this folder.
+"""Build the example FMUs (co-simulation, FMI 2.0 or 3.0) from their C sources in this folder.
 
     python fmus/build.py --out build/fmus            # linear_specimen.fmu, servo_hydraulic.fmu
+    python fmus/build.py --fmi 3 --suffix=-fmi3      # the same as FMI 3.0 FMUs
 
 Each model is listed once below (its variables, units and start values); this script writes the
-modelDescription.xml and the C header of value references from that list, compiles the model with gcc
-against the FMI 2.0 headers that FMPy ships, and zips the FMU. Nothing built is committed. Two options
-make the faulty FMUs the tests need: `--platform win64` files the binary for another platform, and
-`--model-exchange-only` declares only the model-exchange interface.
+modelDescription.xml and the C header of value references from that list, compiles the model and its
+wrapper (slave2.c or slave3.c, with stubs of the FMI 3.0 functions it does not support generated from
+the header) with gcc against the FMI headers that FMPy ships, and zips the FMU. Nothing built is
+committed. Two options make the faulty FMUs the tests need: `--platform win64` files the binary for
+another platform, and `--model-exchange-only` declares only the model-exchange interface.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -97,10 +100,14 @@ MODELS = {
 }
 
 
-def guid_of(model: Model) -> str:
-    """A GUID that changes whenever the model's variables or its C source change."""
-    h = hashlib.sha256(repr(model).encode())
-    for src in ("slave2.c", "slave2.h", f"{model.name}.c"):
+def sources(model: Model, fmi: str) -> tuple[str, ...]:
+    return (f"slave{fmi}.c", "slave.h", f"{model.name}.c")
+
+
+def guid_of(model: Model, fmi: str) -> str:
+    """A GUID that changes whenever the model's variables, its FMI version or its C source change."""
+    h = hashlib.sha256(f"{model!r} {fmi}".encode())
+    for src in sources(model, fmi):
         h.update((HERE / src).read_bytes())
     d = h.hexdigest()
     return f"{{{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}}}"
@@ -169,39 +176,104 @@ def model_description(model: Model, guid: str, *, model_exchange_only: bool = Fa
     return "\n".join(out) + "\n"
 
 
+def model_description3(model: Model, guid: str, *, model_exchange_only: bool = False) -> str:
+    """The FMI 3.0 modelDescription: Float64 variables, `time` the independent one (value reference
+    after the model's)."""
+    if model_exchange_only:
+        interface = f'  <ModelExchange modelIdentifier="{model.name}"/>'
+    else:
+        interface = (
+            f'  <CoSimulation modelIdentifier="{model.name}" canHandleVariableCommunicationStepSize="true"'
+            ' canBeInstantiatedOnlyOncePerProcess="false"/>'
+        )
+    units = sorted({v.unit for v in model.variables if v.unit})
+    out = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<fmiModelDescription fmiVersion="3.0" modelName="{model.name}" instantiationToken="{guid}"'
+        f' version="{model.version}" description={quoteattr(model.description)}'
+        ' generationTool="hybridlab fmus/build.py" variableNamingConvention="flat">',
+        interface,
+        "  <UnitDefinitions>",
+        *(f"    <Unit name={quoteattr(u)}/>" for u in units),
+        "  </UnitDefinitions>",
+        "  <ModelVariables>",
+        f'    <Float64 name="time" valueReference="{len(model.variables)}" causality="independent"'
+        ' variability="continuous" description="simulation time"/>',
+    ]
+    outputs = []
+    for i, v in enumerate(model.variables):
+        variability = {"parameter": "fixed"}.get(v.causality, "continuous")
+        initial = {"parameter": ' initial="exact"', "local": ' initial="calculated"'}.get(v.causality, "")
+        attrs = f" unit={quoteattr(v.unit)}" if v.unit else ""
+        if v.causality in ("parameter", "input"):
+            attrs += f' start="{v.start!r}"'
+        out.append(
+            f'    <Float64 name={quoteattr(v.name)} valueReference="{i}" causality="{v.causality}"'
+            f" variability=\"{variability}\"{initial}{attrs} description={quoteattr(v.description)}/>"
+        )
+        if v.causality == "output":
+            outputs.append(i)
+    out += ["  </ModelVariables>", "  <ModelStructure>"]
+    out += [f'    <Output valueReference="{i}"/>' for i in outputs]
+    out += [f'    <InitialUnknown valueReference="{i}"/>' for i in outputs]
+    out += ["  </ModelStructure>", "</fmiModelDescription>"]
+    return "\n".join(out) + "\n"
+
+
+def fmi3_stubs(wrapper: Path, headers: Path) -> str:
+    """C definitions, each returning an error, of every FMI 3.0 function `wrapper` does not define
+    (from the typedefs of fmi3FunctionTypes.h)."""
+    defined = set(re.findall(r"^[\w \*]+?\b(fmi3\w+)\(", wrapper.read_text(), re.M))
+    types = (headers / "fmi3FunctionTypes.h").read_text()
+    out = ['#include "fmi3Functions.h"', "#include <stddef.h>"]
+    for ret, name, params in re.findall(r"typedef\s+([\w\s\*]+?)\s*(fmi3\w+)TYPE\s*\((.*?)\);", types, re.S):
+        if name in defined:
+            continue
+        ret = " ".join(ret.split())
+        body = {"fmi3Status": "return fmi3Error;", "fmi3Instance": "return NULL;", "void": ""}.get(
+            ret, 'return "";'
+        )
+        out.append(f"{ret} {name}({' '.join(params.split())}) {{ {body} }}")
+    return "\n".join(out) + "\n"
+
+
 def fmi_headers() -> Path:
     """The FMI 2.0 headers FMPy ships (fmpy/c-code)."""
     import fmpy
 
     path = Path(fmpy.__file__).parent / "c-code"
-    if not (path / "fmi2Functions.h").exists():
-        raise SystemExit(f"build.py: no FMI 2.0 headers in {path} (is FMPy installed?)")
+    if not (path / "fmi2Functions.h").exists() or not (path / "fmi3Functions.h").exists():
+        raise SystemExit(f"build.py: no FMI headers in {path} (is FMPy installed?)")
     return path
 
 
-def this_platform() -> str:
+def this_platform(fmi: str) -> str:
+    """FMI 2.0's platform folder name (linux64) or FMI 3.0's platform tuple (x86_64-linux)."""
     import fmpy
 
-    return str(fmpy.platform)
+    return str(fmpy.platform if fmi == "2" else fmpy.platform_tuple)
 
 
 def build(
-    name: str, out: Path, *, platform: str | None = None, model_exchange_only: bool = False,
+    name: str, out: Path, *, fmi: str = "2", platform: str | None = None, model_exchange_only: bool = False,
     suffix: str = "", cc: str | None = None,
 ) -> Path:  # fmt: skip
-    """Compile `name` and zip it as out/<name><suffix>.fmu; returns its path."""
+    """Compile `name` for FMI `fmi` ("2" or "3") and zip it as out/<name><suffix>.fmu; its path."""
     model = MODELS[name]
-    guid = guid_of(model)
+    guid = guid_of(model, fmi)
     cc = cc or os.environ.get("CC", "gcc")
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="fmu-build-") as tmp:
         work = Path(tmp)
         (work / "model_vars.h").write_text(header(model, guid))
         lib = work / f"{name}.so"
+        c_files = [str(HERE / f"slave{fmi}.c"), str(HERE / f"{name}.c")]
+        if fmi == "3":
+            (work / "stubs3.c").write_text(fmi3_stubs(HERE / "slave3.c", fmi_headers()))
+            c_files.append(str(work / "stubs3.c"))
         cmd = [
             cc, "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=default",
-            "-I", str(work), "-I", str(HERE), "-I", str(fmi_headers()),
-            str(HERE / "slave2.c"), str(HERE / f"{name}.c"), "-o", str(lib), "-lm",
+            "-I", str(work), "-I", str(HERE), "-I", str(fmi_headers()), *c_files, "-o", str(lib), "-lm",
         ]  # fmt: skip
         try:
             subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=120)
@@ -211,14 +283,12 @@ def build(
             raise SystemExit(f"build.py: {name} did not compile:\n{e.stderr}") from None
         fmu = out / f"{name}{suffix}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr(
-                "modelDescription.xml",
-                model_description(model, guid, model_exchange_only=model_exchange_only),
-            )
-            target = platform or this_platform()
+            describe = model_description if fmi == "2" else model_description3
+            z.writestr("modelDescription.xml", describe(model, guid, model_exchange_only=model_exchange_only))
+            target = platform or this_platform(fmi)
             ext = ".dll" if target.startswith("win") else ".dylib" if "darwin" in target else ".so"
             z.write(lib, f"binaries/{target}/{name}{ext}")
-            for src in ("slave2.c", "slave2.h", f"{name}.c"):
+            for src in sources(model, fmi):
                 z.write(HERE / src, f"documentation/sources/{src}")  # (not FMI sources: no buildDescription)
     return fmu
 
@@ -227,6 +297,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path("build/fmus"), help="output folder (build/fmus)")
     ap.add_argument("--model", action="append", choices=sorted(MODELS), help="model to build (all)")
+    ap.add_argument("--fmi", choices=("2", "3"), default="2", help="FMI version: 2.0 (default) or 3.0")
     ap.add_argument("--platform", help="binaries/<PLATFORM> to file the library under (this machine's)")
     ap.add_argument("--model-exchange-only", action="store_true", help="declare model exchange only")
     ap.add_argument("--suffix", default="", help="appended to each FMU's file name")
@@ -236,8 +307,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for name in args.model or sorted(MODELS):
         path = build(
-            name, args.out, platform=args.platform, model_exchange_only=args.model_exchange_only,
-            suffix=args.suffix,
+            name, args.out, fmi=args.fmi, platform=args.platform,
+            model_exchange_only=args.model_exchange_only, suffix=args.suffix,
         )  # fmt: skip
         print(path)
     return 0

@@ -3,7 +3,7 @@
  *     F = m_P a + c_P v + k_P x    [N]
  * at the achieved pose x [m], rate v [m/s] and acceleration a [m/s2]: no state of its own, the output
  * feeds through from the inputs at the end of each step. */
-#include "slave2.h"
+#include "slave.h"
 
 void model_start(Instance *m) { (void)m; }
 

@@ -9,7 +9,7 @@
  * Strokes are in the channel's unit (m or rad), as the built-in model's. */
 #include <math.h>
 
-#include "slave2.h"
+#include "slave.h"
 
 #define NS 5
 

@@ -1,4 +1,4 @@
-/* A minimal FMI 2.0 co-simulation slave around the hooks of slave2.h: every function of the standard
+/* A minimal FMI 2.0 co-simulation slave around the hooks of slave.h: every function of the standard
  * (FMPy binds them all), Real variables only, no FMU state. Two fault-injection parameters exist in
  * every example FMU: doStep returns fmi2Error from t >= fail_at, and the outputs read NaN from
  * t >= nan_at (both default to never), so the tests can show how a run ends on a faulty unit. */
@@ -8,7 +8,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "slave2.h"
+#include "slave.h"
 
 typedef struct {
     Instance m;
@@ -16,23 +16,8 @@ typedef struct {
     char name[128];
 } Slave;
 
-static const double FACTORIAL[MAX_ORDER + 1] = {1.0, 1.0, 2.0, 6.0, 24.0, 120.0};
-
-double input_at(const Instance *m, int vr, double s) {
-    /* Horner over the Taylor coefficients, highest first (as the emulator's own kernels) */
-    double u = 0.0;
-    for (int j = MAX_ORDER; j >= 1; j--) u = u * s + m->der[vr][j] / FACTORIAL[j];
-    return u * s + m->r[vr];
-}
-
 static void logf_(Slave *s, fmi2Status status, const char *text) {
     if (s->cb.logger) s->cb.logger(s->cb.componentEnvironment, s->name, status, "error", "%s", text);
-}
-
-static void refresh(Instance *m) {
-    model_outputs(m);
-    if (m->poisoned)
-        for (int i = 0; i < N_OUTPUTS; i++) m->r[OUTPUTS[i]] = NAN;
 }
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
@@ -67,7 +52,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Slave *s = c;
     model_start(&s->m);
-    refresh(&s->m);
+    slave_refresh(&s->m);
     return fmi2OK;
 }
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
@@ -80,7 +65,7 @@ fmi2Status fmi2Reset(fmi2Component c) {
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real value[]) {
     Slave *s = c;
-    refresh(&s->m);
+    slave_refresh(&s->m);
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_REALS) return fmi2Error;
         value[i] = s->m.r[vr[i]];
@@ -117,20 +102,9 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetPrior) {
     (void)noSetPrior;
     Slave *s = c;
-    Instance *m = &s->m;
-    if (t >= m->r[VR_fail_at]) {
-        logf_(s, fmi2Error, "doStep failed (fault injection: fail_at)");
-        return fmi2Error;
-    }
-    if (model_step(m, t, h) != 0) {
-        logf_(s, fmi2Error, "doStep failed in the model");
-        return fmi2Error;
-    }
-    m->time = t + h;
-    if (m->time >= m->r[VR_nan_at]) m->poisoned = 1;
-    for (int i = 0; i < N_REALS; i++) /* derivatives hold for one step only */
-        for (int j = 1; j <= MAX_ORDER; j++) m->der[i][j] = 0.0;
-    return fmi2OK;
+    int failed = slave_step(&s->m, t, h);
+    if (failed) logf_(s, fmi2Error, failed == 1 ? "doStep refused (fault injection: fail_at)" : "doStep failed");
+    return failed ? fmi2Error : fmi2OK;
 }
 
 /* What the examples do not support: the rest of the standard's functions, as errors. */

@@ -94,7 +94,7 @@ class FmuUnit:
 
     def __init__(self, mapping: FmuMapping, kind: Kind, channels: tuple[str, ...], where: str, name: str):
         md = inspect(mapping, kind, channels, where)
-        self.mapping, self.label = mapping, f"{mapping.label} [{name}]"
+        self.mapping, self.label = mapping, f"fmu {md.modelName} ({Path(mapping.fmu).name}) [{name}]"
         self.model = FmuModel(md.modelName, md.guid, md.version or "", md.fmiVersion)
         self.fmi3 = md.fmiVersion.startswith("3")
         variables = {v.name: v for v in md.modelVariables}

@@ -131,11 +131,17 @@ def make_config_router() -> Iterator[Callable[..., str]]:
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The example FMUs (fmus/build.py) built once into a temporary folder: linear_specimen.fmu,
-    servo_hydraulic.fmu, and the faulty ones of the edge tests (linear_specimen-win64.fmu, filed for
-    another platform; linear_specimen-me.fmu, model exchange only)."""
+    servo_hydraulic.fmu, linear_specimen-fmi3.fmu (FMI 3.0), and the faulty ones of the edge tests
+    (linear_specimen-win64.fmu, filed for another platform; linear_specimen-me.fmu, model exchange
+    only)."""
     out = tmp_path_factory.mktemp("fmus")
     script = Path(__file__).resolve().parents[1] / "fmus" / "build.py"
-    variants = ([], ["--suffix=-win64", "--platform=win64"], ["--suffix=-me", "--model-exchange-only"])
+    variants = (
+        [],
+        ["--suffix=-fmi3", "--fmi=3"],
+        ["--suffix=-win64", "--platform=win64"],
+        ["--suffix=-me", "--model-exchange-only"],
+    )
     for extra in variants:
         model = ["--model", "linear_specimen"] if extra else []
         cmd = [sys.executable, str(script), "--out", str(out), *model, *extra]

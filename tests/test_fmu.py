@@ -18,16 +18,19 @@ from hybridlab.nodes.fmu_mapping import FmuMapping
 REPO = Path(__file__).resolve().parents[1]
 
 
-def mapping(name: str, fmu_dir: Path, **parameters: float) -> FmuMapping:
+def mapping(name: str, fmu_dir: Path, suffix: str = "", **parameters: float) -> FmuMapping:
     data = json.loads((REPO / "fmus" / f"{name}.json").read_text())
-    data["fmu"] = str(fmu_dir / f"{name}.fmu")
+    data["fmu"] = str(fmu_dir / f"{name}{suffix}.fmu")
     data["parameters"] = {**data["parameters"], **parameters}
     return FmuMapping.from_dict(data, name)
 
 
-def test_the_specimen_fmu_reads_its_load_cell_at_the_end_of_the_step(fmu_dir: Path) -> None:
+@pytest.mark.parametrize("suffix", ["", "-fmi3"])
+def test_the_specimen_fmu_reads_its_load_cell_at_the_end_of_the_step(fmu_dir: Path, suffix: str) -> None:
     m_P, c_P, k_P = 0.2, 0.5, 50.0
-    unit = FmuUnit(mapping("linear_specimen", fmu_dir, m_P=m_P, c_P=c_P, k_P=k_P), "specimen", (), "t", "p")
+    m = mapping("linear_specimen", fmu_dir, suffix, m_P=m_P, c_P=c_P, k_P=k_P)
+    unit = FmuUnit(m, "specimen", (), "t", "p")
+    assert unit.fmi3 == (suffix == "-fmi3")
     assert [p.variable for p in unit.mapping.inputs] == ["a", "v", "x"]
     rng = np.random.default_rng(1)
     for k in range(5):
@@ -63,13 +66,17 @@ def test_the_servo_fmu_is_the_built_in_kernel_bit_for_bit(fmu_dir: Path) -> None
 FAULTS = [("fail_at", "doStep at t = 0.003 s failed"), ("nan_at", "is nan")]
 
 
+@pytest.mark.parametrize("suffix", ["", "-fmi3"])
 @pytest.mark.parametrize(("fault", "cause"), FAULTS)
-def test_a_faulty_step_is_a_run_error_naming_the_fmu(fmu_dir: Path, fault: str, cause: str) -> None:
-    unit = FmuUnit(mapping("linear_specimen", fmu_dir, **{fault: 0.003}), "specimen", (), "t", "physical")
+def test_a_faulty_step_is_a_run_error_naming_the_fmu(
+    fmu_dir: Path, fault: str, cause: str, suffix: str
+) -> None:
+    m = mapping("linear_specimen", fmu_dir, suffix, **{fault: 0.003})
+    unit = FmuUnit(m, "specimen", (), "t", "physical")
     with pytest.raises(RunError) as e:
         for k in range(10):
             unit.do_step(k * 1e-3, 1e-3)
             unit.set_inputs(np.array([0.0, 0.0, 0.01]), (k + 1) * 1e-3)
             unit.outputs((k + 1) * 1e-3)
-    assert "fmu linear_specimen (linear_specimen.fmu)" in str(e.value) and cause in str(e.value)
+    assert f"fmu linear_specimen (linear_specimen{suffix}.fmu)" in str(e.value) and cause in str(e.value)
     assert k == 3 if fault == "fail_at" else k == 2

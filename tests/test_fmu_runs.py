@@ -78,6 +78,20 @@ def test_a_linear_run_with_the_specimen_fmu_matches_the_built_in_and_the_closed_
     assert report.matches and report.outputs == cfg.steps + 1, report.line()
 
 
+def test_an_fmi3_specimen_runs_as_its_fmi2_build_bit_for_bit(fmu_dir: Path) -> None:
+    built_in = RunConfig(run_id="fmu-fmi3", system="linear", structure=SDOF, duration=1.0)
+    runs = {}
+    for suffix in ("", "-fmi3"):
+        data = example("linear_specimen", fmu_dir, m_P=SDOF.m_P, c_P=SDOF.c_P, k_P=SDOF.k_P)
+        data["fmu"] = str(fmu_dir / f"linear_specimen{suffix}.fmu")
+        cfg = resolve_run(built_in.with_changes(specimen=FmuMapping.from_dict(data, "specimen")))
+        assert cfg.specimen is not None and cfg.specimen.model is not None
+        assert cfg.specimen.model.fmi_version == ("3.0" if suffix else "2.0")
+        runs[suffix] = run_inprocess(cfg)
+    for role, states in runs[""].states.items():
+        assert np.array_equal(runs["-fmi3"].states[role], states), role
+
+
 def test_hs1_with_the_servo_fmu_is_the_built_in_servo_hydraulic_run_bit_for_bit(
     fmu_dir: Path, tmp_path: Path
 ) -> None:
