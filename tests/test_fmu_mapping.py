@@ -159,3 +159,18 @@ def test_the_actuator_units_follow_the_channel(fmu_dir: Path) -> None:
     assert "inputs variable 'x' is in 'm', command in 'rad'" in text
     assert "outputs variable 'x' has causality input, not output" in text
     assert "outputs variable 'a' is in 'm/s2', achieved_dd in 'rad/s2'" in text
+
+
+def test_a_node_refuses_an_fmu_that_is_not_the_one_the_run_was_configured_with(fmu_dir: Path) -> None:
+    from dataclasses import replace
+
+    from hybridlab.nodes.inprocess import make_node
+
+    cfg = resolve_run(linear(specimen(fmu_dir / "linear_specimen.fmu")))
+    assert cfg.specimen is not None and cfg.specimen.model is not None
+    other = replace(cfg.specimen.model, guid="{00000000-0000-0000-0000-000000000000}")
+    moved = cfg.with_changes(specimen=replace(cfg.specimen, model=other))
+    with pytest.raises(ConfigError) as e:
+        make_node(moved, "physical")
+    assert "the FMU file changed" in str(e.value) and "fmu linear_specimen" in str(e.value)
+    make_node(cfg, "physical")  # the pinned one loads
