@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from hybridlab.analysis.criteria import JointSignals
     from hybridlab.analysis.monolithic import Solution
     from hybridlab.nodes.base import StepNode
+    from hybridlab.nodes.fmu_mapping import FmuMapping
 
 EXIT_ABORTED = 3
 
@@ -61,7 +62,7 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
     )
 
 
-def specimen_from_args(args: argparse.Namespace) -> object:
+def specimen_from_args(args: argparse.Namespace) -> FmuMapping | None:
     """The FMU mapping of `--specimen FILE` (its fmu path relative to the file's folder); None without."""
     from hybridlab.nodes.fmu_mapping import FmuMapping
 

@@ -326,13 +326,13 @@ def fmu_metadata(config_json: str | None) -> dict[str, dict[str, str]]:
     found: dict[str, dict[str, Any]] = {}
     if isinstance(data.get("specimen"), dict):
         found["physical"] = data["specimen"]
-    lab = data.get("lab") if isinstance(data.get("lab"), dict) else {}
-    assert isinstance(lab, dict)
-    if isinstance(lab.get("default"), dict) and isinstance(lab["default"].get("fmu"), dict):
-        found["actuator.default"] = lab["default"]["fmu"]
-    for ch, spec in (lab.get("channels") or {}).items():
+    lab = data.get("lab")
+    lab = lab if isinstance(lab, dict) else {}
+    channels = lab.get("channels")
+    specs = [("default", lab.get("default")), *(channels.items() if isinstance(channels, dict) else ())]
+    for where, spec in specs:
         if isinstance(spec, dict) and isinstance(spec.get("fmu"), dict):
-            found[f"actuator.{ch}"] = spec["fmu"]
+            found[f"actuator.{where}"] = spec["fmu"]
     out = {}
     for where, m in found.items():
         model = m.get("model") or {}
