@@ -1,6 +1,6 @@
 """Build the example FMUs (co-simulation, FMI 2.0 or 3.0) from their C sources in this folder.
 
-    python fmus/build.py --out build/fmus            # linear_specimen.fmu, servo_hydraulic.fmu
+    python fmus/build.py                             # build/fmus/linear_specimen.fmu, servo_hydraulic.fmu
     python fmus/build.py --fmi 3 --suffix=-fmi3      # the same as FMI 3.0 FMUs
 
 Each model is listed once below (its variables, units and start values); this script writes the
@@ -295,7 +295,8 @@ def build(
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", type=Path, default=Path("build/fmus"), help="output folder (build/fmus)")
+    default_out = HERE.parent / "build" / "fmus"
+    ap.add_argument("--out", type=Path, default=default_out, help="output folder (the repo's build/fmus)")
     ap.add_argument("--model", action="append", choices=sorted(MODELS), help="model to build (all)")
     ap.add_argument("--fmi", choices=("2", "3"), default="2", help="FMI version: 2.0 (default) or 3.0")
     ap.add_argument("--platform", help="binaries/<PLATFORM> to file the library under (this machine's)")
