@@ -80,7 +80,6 @@ class FmuSpecimenNode(StepNode):
         state = dict(mapping.state)
         self.state_cols = [i for i, n in enumerate(self._state_names) if n in state]
         self.state_vr = [self.unit.state_vr[self._state_names[i]] for i in self.state_cols]
-        poly.warm_up()
 
     @property
     def state_names(self) -> tuple[str, ...]:
