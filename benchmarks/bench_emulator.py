@@ -74,7 +74,10 @@ def fmu_step_costs(steps: int) -> list[str]:
     from hybridlab.nodes.inprocess import make_node
     from hybridlab.nodes.lab import ChannelLab, Lab
 
+    from hybridlab.nodes import inputs as poly
+
     root = Path(__file__).resolve().parents[1]
+    poly.warm_up()  # every specialisation of the interface polynomials compiled before timing
 
     def mapping(name: str, out: Path) -> FmuMapping:
         data = json.loads((root / "fmus" / f"{name}.json").read_text())
