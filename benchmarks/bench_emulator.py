@@ -67,14 +67,13 @@ def fmu_step_costs(steps: int) -> list[str]:
     import numpy as np
 
     from hybridlab.mechanics.linear import LinearStructure
+    from hybridlab.nodes import inputs as poly
     from hybridlab.nodes.base import initial_interface
     from hybridlab.nodes.config import RunConfig
     from hybridlab.nodes.fmu import resolve_run
     from hybridlab.nodes.fmu_mapping import FmuMapping
     from hybridlab.nodes.inprocess import make_node
     from hybridlab.nodes.lab import ChannelLab, Lab
-
-    from hybridlab.nodes import inputs as poly
 
     root = Path(__file__).resolve().parents[1]
     poly.warm_up()  # every specialisation of the interface polynomials compiled before timing
