@@ -23,6 +23,7 @@ if TYPE_CHECKING:
     from hybridlab.analysis.criteria import JointSignals
     from hybridlab.analysis.monolithic import Solution
     from hybridlab.nodes.base import StepNode
+    from hybridlab.nodes.fmu_mapping import FmuMapping
 
 EXIT_ABORTED = 3  # an aborted run, and a completed one that diverged (`Summary.diverged`)
 DEFAULT_OMEGA = 1.75  # rad/s, the crane's ground frequency when --omega is not given
@@ -96,7 +97,16 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
         limits=limits,
         lab=lab_from_args(args),
         params=params,
+        specimen=specimen_from_args(args),
     )
+
+
+def specimen_from_args(args: argparse.Namespace) -> FmuMapping | None:
+    """The FMU mapping of `--specimen FILE` (its fmu path relative to the file's folder); None without."""
+    from hybridlab.nodes.fmu_mapping import FmuMapping
+
+    path = getattr(args, "specimen", None)
+    return FmuMapping.load(path, "--specimen") if path is not None else None
 
 
 def _zenoh_conf(mode: str, listen: list[str], connect: list[str]):  # type: ignore[no-untyped-def]
@@ -335,9 +345,10 @@ class _References:
 
 
 def run_command(args: argparse.Namespace) -> int:
+    from hybridlab.nodes.fmu import resolve_run
     from hybridlab.nodes.launcher import launch
 
-    config = config_from_args(args)
+    config = resolve_run(config_from_args(args))  # every FMU checked against its modelDescription
     references = _References(config)
     bar = _Bar(config)
     omega = config.structure.Omega if config.structure is not None else config.params.excitation.Omega
