@@ -5,7 +5,7 @@ Figs. 8-15: one error norm of Eqs. (163)-(165) against Omega for HS1-HS3, at the
 The y axis is logarithmic (the norms span four decades). Omega where the reference itself is chaotic
 (`hybridlab.analysis.chaos`) are shaded red, "sensitive" ones orange; a hybrid run whose own payload swung
 to the pole (chaos.NEAR_POLE) is marked x on its curve, one where the instability monitor found a fast
-mode of the loop's growing (analysis.instability, paper-notes N18) an open triangle; and the paper's
+mode of the loop's growing (analysis.instability, paper-notes N19) an open triangle; and the paper's
 bounds of Sec. 4.2 (HS1 0.4, HS3 0.7; HS2's 0.04 on Fig. 8) are dotted lines in the system's colour.
 
 Fig. 16: the spectrum of the unforced free vibration (Sec. 4.3) of all four systems, with an inset around
@@ -125,7 +125,7 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
     if swung:
         ax.plot([], [], "x", color="grey", label="hybrid payload at the pole")
     if grew:
-        ax.plot([], [], "^", mfc="none", color="grey", label="a fast mode grows (the loop's, N18)")
+        ax.plot([], [], "^", mfc="none", color="grey", label="a fast mode grows (the loop's, N19)")
     ax.legend(fontsize=8, loc="best")
     ax.grid(True, which="major", alpha=0.3)
     return fig
@@ -167,7 +167,7 @@ def load_spectra(config: SweepConfig) -> dict[str, tuple[np.ndarray, np.ndarray]
 def burst_figure(t: np.ndarray, series: dict[str, np.ndarray], windows: Any) -> Any:
     """The cable's stretch rate dR/dt [m/s] against t [s] for each solve in `series` ({label: (m,)}),
     linear (top) and as log10 |dR/dt| (bottom), the monitor's growth `windows` (GrowthWindow) shaded
-    (paper-notes N18)."""
+    (paper-notes N19)."""
     plt = _pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
     for k, (label, v) in enumerate(series.items()):

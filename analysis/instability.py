@@ -7,7 +7,7 @@ frozen-time eigenvalue to be a growth rate (|lambda| >= `min_frequency`, rad/s, 
 excitation's Omega and the crane's slow motion, so J(t) changes little over one period) has
 Re lambda > 0. Over a window the linearised amplitude of that mode grows by exp(integral of Re lambda dt),
 the window's `growth_integral`; a solver whose step h has h |lambda| >> 1 cannot follow it (an L-stable
-method damps it as if it decayed; paper-notes N18).
+method damps it as if it decayed; paper-notes N19).
 
 Cost: J by forward differences (n + 1 calls of the generated right-hand side) and numpy's eigenvalues,
 ~0.1-0.3 ms per sample for HS1 (n = 39). The solution is sampled every `coarse_step` seconds and an

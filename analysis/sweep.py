@@ -132,7 +132,7 @@ class RunSettings:
     perturbation: float = 1e-9
     spectrum_duration: float = 1000.0
     stages: int = 5  # of the Radau IIA method (monolithic.SolverOptions)
-    # every hybrid's growth windows solved again with a step limit (monolithic.resolve_growth, N18)
+    # every hybrid's growth windows solved again with a step limit (monolithic.resolve_growth, N19)
     resolve_growth: bool = False
 
     def __post_init__(self) -> None:
@@ -144,8 +144,12 @@ class RunSettings:
         ]
         if not isinstance(self.resolve_growth, bool):
             problems.append(f"resolve_growth = {self.resolve_growth!r} must be true or false")
-        from hybridlab.analysis.monolithic import stages_problems  # (lazy, as everywhere in this module)
+        from hybridlab.analysis.monolithic import (  # (lazy, as everywhere in this module)
+            stages_problems,
+            tolerance_problems,
+        )
 
+        problems += tolerance_problems(self.rtol, self.atol)
         problems += stages_problems(self.stages)
         if problems:
             raise ConfigError(problems)

@@ -72,7 +72,7 @@ def _solver_args(p: argparse.ArgumentParser, rtol: float = 1e-8, atol: float = 1
     p.add_argument(
         "--resolve-growth",
         action="store_true",
-        help="solve every window of a growing fast mode again with a step limit (paper-notes N18)",
+        help="solve every window of a growing fast mode again with a step limit (paper-notes N19)",
     )
 
 
@@ -130,7 +130,10 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="the distributed emulator: every lab role its own zenoh process")
     r.add_argument("--system", default="HS1", help="RS, HS1, HS2, HS3, or linear (default HS1)")
     r.add_argument(
-        "--omega", type=_non_negative("--omega"), default=1.75, help="ground frequency Omega (1.75)"
+        "--omega",
+        type=_non_negative("--omega"),
+        help="ground frequency Omega, rad/s (1.75; with --system linear the structure's excitation, "
+        "default its own, 10)",
     )
     r.add_argument(
         "--amplitude", type=_non_negative("--amplitude"), default=0.1, help="ground amplitude A (0.1)"
@@ -183,7 +186,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-kinetic-energy",
         type=_positive("--max-kinetic-energy"),
         metavar="J",
-        help="divergence guard: kinetic energy of a substructure node [J]",
+        help="divergence guard: kinetic energy of a substructure node [J] (default: twice the crane's "
+        "energy scale, 1,430 J at the default A and Omega; README)",
     )
     r.add_argument(
         "--rerun",
@@ -199,6 +203,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=Path,
         metavar="FILE",
         help="with --system linear: JSON of the linear structure (paper-notes N15; default: its defaults)",
+    )
+    r.add_argument(
+        "--specimen",
+        type=Path,
+        metavar="MAPPING",
+        help="the physical specimen as a co-simulation FMU: JSON of its mapping (README, 'Your own FMU')",
     )
     add_lab_args(r)
 
@@ -251,6 +261,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_view_parser(sub)  # view
 
+    from hybridlab.compile_command import add_parser as add_compile_parser
+
+    add_compile_parser(sub)  # compile
+
     d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
     d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
     return ap
@@ -295,6 +309,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from hybridlab.view_command import view_command
 
             return view_command(args)
+        if args.command == "compile":
+            from hybridlab.compile_command import compile_command
+
+            return compile_command(args)
         from hybridlab.mechanics.derive import main as derive_main
 
         return derive_main(["--out", str(args.out)] if args.out else [])

@@ -75,7 +75,8 @@ class SubstructureNode(StepNode):
             (s, s.kind == "command", self._row_indices(s)) for s in self.outputs
         )
         # Compile (or load from numba's cache) before the run: a first step must not miss a deadline.
-        poly.warm_up()
+        # The interface polynomials' many specialisations are compiled by `hybridlab.nodes.warmup`;
+        # a node loads the few it uses at their first call.
         m.advance(
             0.0,
             config.dt,
@@ -197,7 +198,7 @@ class SubstructureNode(StepNode):
         self._remember_model()
         self._remember(inputs)
         if not math.isfinite(sum(self.y.tolist())):  # inf or nan anywhere (cheaper than a numpy reduction)
-            raise RunError(f"{self.role}: the state became non-finite at step {k + 1}")
+            raise RunError("the state became non-finite")  # the shell names the role and step k + 1
         self._interlocks(k)
         return self._outputs()
 

@@ -148,8 +148,10 @@ def test_the_recording_has_every_channel_schema_count_and_step_sequence(live: Li
             kind = keys.parse(channel.topic).kind
             decoded = codec.decode(kind or "", message.data)
             assert message.sequence == decoded.step
-            # publish time: when the node sent it (wall clock), never after the recorder took it
-            assert 0 < message.publish_time <= message.log_time, channel.topic
+            # log time: the simulation time t_k, so each step plays at its own time; publish time: the
+            # wall clock when the node sent it (after 2020)
+            assert message.log_time == round(decoded.t * 1e9), channel.topic
+            assert message.publish_time > 1_577_836_800 * 10**9, channel.topic
         for s in plan_of(config.system).signals:
             assert sequences[keys.signal(run, s.producer, s.consumer, s.kind)] == list(
                 range(config.steps + 1)
@@ -193,7 +195,7 @@ def test_replay_reproduces_the_live_run_and_its_error_norms_exactly(
         values = [float(v) for v in row.split()[2:]]
         assert len(values) == 6 and all(np.isfinite(values)), row
         assert 0 < values[0] < 50, row  # J1: the PI actuator lags by milliseconds
-    assert "n/a" in _criteria_table(summary(live.config, ref))[1]  # no per-step signals: no J1-J3, TI
+    assert "n/a" in _criteria_table(summary(live.config, ref, {}))[1]  # no per-step signals: no J1-J3, TI
 
 
 def _criteria_table(text: str) -> list[str]:
@@ -236,7 +238,8 @@ def test_hybridlab_run_and_replay_print_the_same_summary(
     start = next(i for i, ln in enumerate(live) if ln.startswith("steps"))
     end = next(i for i, ln in enumerate(live) if ln.startswith("saved"))
     timeless = [ln for ln in live[start:end] if not ln.startswith(("wall", "real"))]
-    assert timeless == [ln for ln in replayed[1:] if not ln.startswith(("wall", "real"))]
+    # the replay's own lines about the file (its lockstep digest) start with "recording:"
+    assert timeless == [ln for ln in replayed[1:] if not ln.startswith(("wall", "real", "recording:"))]
     table = _criteria_table("\n".join(timeless))
     assert len(table) == 4 and not any("n/a" in row for row in table)
 
