@@ -8,8 +8,11 @@ Measured on the 2-core target machine (/work/shared/MEASURED.md, peer mode, expl
   link that makes no progress for transport/link/tx/queue/congestion_control/block/wait_before_close
   (5 s by default) is closed by zenoh.
 - Liveliness: a killed process's token disappears in ~3 ms (its socket closes); a frozen one (SIGSTOP) only
-  when its lease expires: transport/link/tx/lease, 10 s by default, set here to lease_ms = 1000 (measured
-  0.75 s). keep_alive is how many keep-alive messages a node sends per lease.
+  when its lease expires: transport/link/tx/lease, 10 s by default, set here to lease_ms = 3000. A
+  frozen node is named sooner by the step deadline (its peers' stall reports); the lease only has to
+  outlast a healthy process that a busy machine leaves without CPU for a while (at 1000 ms, peers on a
+  2-core machine under a load of 20 lost each other's tokens mid-run). keep_alive is how many keep-alive
+  messages a node sends per lease.
 - Latency: a ping-pong round trip with a blocking subscriber.recv() is ~160 µs with the default runtime and
   ~33 µs with ZENOH_RUNTIME = LOW_LATENCY_RUNTIME (low_latency_runtime_env, for child processes; the
   variable is read when zenoh starts). A 3-process ring ran ~2,600 steps/s by default and ~5,200 with it.
@@ -241,7 +244,7 @@ def zenoh_config(
     mode: Literal["peer", "client", "router"] = "peer",
     listen: Sequence[str] = (),
     connect: Sequence[str] = (),
-    lease_ms: int = 1000,
+    lease_ms: int = 3000,
     keep_alive: int = 4,
     security: Security | None = None,
 ) -> zenoh.Config:
