@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 
+from hybridlab.errors import RunError
 from hybridlab.nodes.actuator import ActuatorNode
 from hybridlab.nodes.base import Rows, StepNode
 from hybridlab.nodes.config import RunConfig
@@ -20,6 +21,10 @@ from hybridlab.nodes.trajectory import Trajectory
 def make_node(config: RunConfig, role: str) -> StepNode:
     if role == "actuator":
         return ActuatorNode(config)
+    if role == "physical" and config.specimen is not None:  # the specimen as an FMU (issue 20)
+        from hybridlab.nodes.fmu_specimen import FmuSpecimenNode
+
+        return FmuSpecimenNode(config)
     return SubstructureNode(config, role)
 
 
@@ -39,7 +44,10 @@ def run_inprocess(config: RunConfig) -> Trajectory:
     samples: dict[str, list[np.ndarray]] = {n.role: [n.state()] for n in nodes}
     for k in range(config.steps):
         for i, node in stages:
-            mailbox.update(node.step_stage(k, i, {s: mailbox[s] for s in node.stage_inputs(i)}))
+            try:
+                mailbox.update(node.step_stage(k, i, {s: mailbox[s] for s in node.stage_inputs(i)}))
+            except RunError as e:  # named as the shell names it: the role and the step it could not compute
+                raise RunError(f"{node.role} at step {k + 1}: {e}") from None
         if (k + 1) % every == 0:
             for n in nodes:
                 samples[n.role].append(n.state())
