@@ -75,10 +75,7 @@ from hybridlab.analysis.criteria import Tracking, joint_tracking, tracking_indic
 from hybridlab.analysis.monolithic import Solution, SolverOptions, simulate
 from hybridlab.analysis.norms import ErrorNorms, error_norms
 from hybridlab.errors import ConfigError, RunError
-from hybridlab.interface import keys
 from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.plan import plan_of
-from hybridlab.nodes.trajectory import Trajectory
 from hybridlab.recorder.reader import Recording, read_run
 from hybridlab.recorder.replay import SignalSeries, signal_series, step_signals, trajectory_from_recording
 from hybridlab.recorder.rerun_geometry import Camera, CraneGeometry, camera_for, crane_geometry
@@ -140,30 +137,6 @@ class ViewStats:
 # ---- from the recording ----
 
 
-def _prefix_trajectory(rec: Recording, config: RunConfig) -> Trajectory:
-    """The longest prefix of a partial recording's state samples that every role holds, as a Trajectory.
-    ConfigError if fewer than two complete samples are there."""
-    every = config.state_every
-    got = {
-        role: {
-            m.message.step: np.asarray(m.message.values)  # type: ignore[union-attr]
-            for m in rec.on(keys.state(config.run_id, role))
-            if m.message is not None
-        }
-        for role in plan_of(config.system).roles
-    }
-    n = 0
-    while n * every <= config.steps and all(n * every in g for g in got.values()):
-        n += 1
-    if n < 2:
-        raise ConfigError(
-            f"{rec.path}: the recording holds fewer than two complete state samples "
-            f"({n} of {config.steps // every + 1}): nothing to show"
-        )
-    states = {role: np.array([g[i * every] for i in range(n)]) for role, g in got.items()}
-    return Trajectory(config, np.arange(n) * config.dt_out, states)
-
-
 def reference_of(config: RunConfig, duration: float) -> Solution | None:
     """The monolithic RS solve the norms compare with, on the run's output grid up to `duration`
     (None for RS itself and for the linear structure, which has no RS)."""
@@ -221,24 +194,21 @@ def _status(
 def load_view(path: Path | Recording, scale: float = DEFAULT_SCALE) -> ViewData:
     """Read a recording (or use one already read) and compute everything the viewer shows.
 
-    ConfigError naming the file for a file that is not MCAP, holds no run configuration or fewer than
-    two complete state samples, or a bad scale. A partial recording is shown up to its last complete
+    ConfigError naming the file for a file that is not MCAP, holds no run configuration or not even
+    the step-0 state of every role, or a bad scale. A partial recording is shown up to its last complete
     state sample, and `status` says what is missing.
     """
     if not (isinstance(scale, int | float) and np.isfinite(scale) and scale > 0):
         raise ConfigError(f"scale = {scale!r} must be a positive finite number")
     rec = path if isinstance(path, Recording) else read_run(Path(path))
     config = rec.config()
-    try:
-        traj: Trajectory = trajectory_from_recording(rec)
-    except ConfigError:  # a partial recording: what is there
-        traj = _prefix_trajectory(rec, config)
+    traj = trajectory_from_recording(rec)  # a partial recording: up to the last step every role has
     sol = traj.solution()
     n = len(sol.t)
     finite = np.all(np.isfinite(sol.y), axis=1)
     if not finite.all():  # a run that diverged: show it up to its last finite sample
         n = int(np.argmin(finite))
-        if n < 2:
+        if n < 1:
             raise ConfigError(
                 f"{rec.path}: the recorded states are not finite from the start (the run diverged)"
             )
@@ -267,7 +237,7 @@ def load_view(path: Path | Recording, scale: float = DEFAULT_SCALE) -> ViewData:
         scale=float(scale),
         joints=joints,
         signals=series,
-        norms=running_norms(reference_of(config, float(sol.t[-1])), sol),
+        norms=running_norms(reference_of(config, float(sol.t[-1])), sol) if n >= 2 else None,
         tracking=tracking,
         truncated=n * config.state_every <= config.steps,
         recovered=rec.recovered,
