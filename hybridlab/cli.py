@@ -189,7 +189,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="?",
         const="spawn",
         metavar="TARGET",
-        help="stream the crane to Rerun as the run goes: a new viewer (no TARGET), a running one "
+        help="stream what `view` shows to Rerun as the run goes: a new viewer (no TARGET), a running one "
         "(grpc:// or rerun+http:// URL), or FILE.rrd",
     )
 
