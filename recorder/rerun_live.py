@@ -10,8 +10,9 @@ Two feeds from the coordinator (in the launching process, off the critical path)
   measured forces, on every step.
 
 `on_batch` only keeps the Batch (zenoh's thread); decoding its messages and logging happen in `push`,
-which the coordinator calls on its own thread between its checks (at most every 0.1 s), with the same
-logging code as `hybridlab view` (`recorder.rerun_view`) and send_columns. The running norms, which need the
+which the coordinator calls on its own thread between its checks (at most every 0.1 s; what it hands
+over is sent every SEND_PERIOD), with the same logging code as `hybridlab view`
+(`recorder.rerun_view`) and send_columns. The running norms, which need the
 whole run so far, are recomputed at most once a second (NORMS_PERIOD). `close` sends the last of it,
 the criteria table J1-J3 and TI, and the payload's path. The cost on the lockstep rate is measured by
 `benchmarks/bench_rerun.py --live` (benchmarks/README.md).
@@ -59,6 +60,9 @@ from hybridlab.recorder.rerun_view import (
 )
 
 NORMS_PERIOD = 1.0  # s between recomputations of the running norms
+#: s between sends: every send has a fixed cost (a Solution of the new samples, ~40 send_columns
+#: calls), so the coordinator's pushes (every 0.1 s) are gathered and sent twice a second
+SEND_PERIOD = 0.5
 
 
 class _Signals:
@@ -140,6 +144,9 @@ class LiveView:
         self._norms_sent = 0
         self._norms_at = 0.0
         self._payload: list[np.ndarray] = []
+        self._pending_steps: list[int] = []  # state samples pushed but not yet sent
+        self._pending_states: dict[str, list[np.ndarray]] = {}
+        self._sent_at = 0.0
         self._collected: dict[
             str, tuple[list[np.ndarray], list[np.ndarray]]
         ] = {}  # joint -> command, achieved
@@ -154,12 +161,23 @@ class LiveView:
         """Log the samples at `steps` (states[role][i] is role's state at steps[i]) and the signals
         of the batches received since the last push."""
         started = time.perf_counter()
+        self._pending_steps += steps
+        for r, v in states.items():
+            self._pending_states.setdefault(r, []).extend(v)
+        if started - self._sent_at >= SEND_PERIOD:
+            self._send()
+        self.busy += time.perf_counter() - started
+
+    def _send(self) -> None:
+        """Send what has gathered since the last send."""
+        self._sent_at = time.perf_counter()
+        steps, states = self._pending_steps, self._pending_states
+        self._pending_steps, self._pending_states = [], {}
         if steps:
             self._push_states(steps, states)
         self._push_signals()
         if self.reference is not None and time.monotonic() - self._norms_at > NORMS_PERIOD:
             self._push_norms()
-        self.busy += time.perf_counter() - started
 
     def _push_states(self, steps: list[int], states: dict[str, list[np.ndarray]]) -> None:
         t = np.asarray(steps, dtype=float) * self.config.dt
@@ -288,7 +306,7 @@ class LiveView:
         """Send what is left (signals, norms, the payload's path, the criteria table) and end the stream."""
         started = time.perf_counter()
         try:
-            self._push_signals()
+            self._send()
             if self.reference is not None:
                 self._push_norms()
             if self._payload:

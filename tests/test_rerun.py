@@ -387,6 +387,16 @@ def test_a_run_streams_the_crane_to_rerun_as_it_goes(tmp_path: Path) -> None:
     for entity in ("/world/cabin", "/world/boom", "/world/payload", "/interface/boom/x"):
         assert got.rows.get(entity) == samples, (entity, got.rows.get(entity))
         assert {"sim_time", "step"} <= got.timelines[entity]
+    # what `hybridlab view` shows besides: every step of the actuator, sync subspace, TI and forces,
+    # the running norms, the criteria table and the payload's path at the end, the run's properties
+    steps = round(0.3 / 1e-3) + 1
+    for entity in ("/actuator/boom/x", "/sync/boom/delta/points", "/tracking/boom/y", "/forces/boom/F"):
+        assert got.rows.get(entity) == steps, (entity, got.rows.get(entity))
+    for entity in ("/norms/WS/E_s", "/norms/HI/boom/x", "/norms/HS/boom/delta"):
+        assert got.rows.get(entity) == samples - 1, (entity, got.rows.get(entity))  # E(0) is nan
+    assert "| boom x |" in got.static["/criteria"]["TextDocument:text"][0][0]
+    assert {"/world/payload_path", "/sync/boom/x/axes", "/about"} <= set(got.static)
+    assert got.static["/__properties/run"]["run_id"][0][0] == "live-hs2"
 
 
 # ---- what a person sees: framing, the sync subspace, names, order ----
