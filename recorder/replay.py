@@ -360,11 +360,12 @@ class SubstituteReport:
         return self.differing == 0 and (self.outputs > 0 or bool(self.abort))
 
     def line(self) -> str:
-        part = (
-            ""
-            if self.steps >= self.run_steps
-            else f" (the recording's inputs end at step {self.steps} of {self.run_steps})"
-        )
+        if self.steps >= self.run_steps:
+            part = ""
+        elif self.abort:
+            part = f" (of {self.run_steps}: it stops where the recorded run stopped)"
+        else:
+            part = f" (the recording's inputs end at step {self.steps} of {self.run_steps})"
         head = (
             f"substitute {self.role}: re-ran {self.steps} steps against the recording{part}, compared "
             f"{self.outputs} output messages and {self.states} state samples"
