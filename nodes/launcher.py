@@ -35,7 +35,10 @@ from hybridlab.nodes.plan import plan_of
 from hybridlab.nodes.shell import NODE_CPUS_ENV
 from hybridlab.nodes.trajectory import Trajectory
 
-EXIT_GRACE = 3.0  # s a child may take to exit after the run ended or aborted
+EXIT_GRACE = 3.0  # s a child may take to exit after the run aborted
+#: s a child may take to exit after a completed run: the recorder writes its summary section then, and
+#: a busy machine must not turn a finished run into a killed one
+DONE_GRACE = 60.0
 #: The embedded peer mesh runs over loopback TCP. HYBRIDLAB_MESH=unix: over Unix sockets in a private
 #: temporary directory removed after the run, 0-15 % faster on one quiet machine and up to ~35 % when
 #: other programs load the cores (interface.transport).
@@ -188,7 +191,7 @@ def launch(
             on_batch=on_batch,
             status=status,
         )
-        codes = _reap(children)
+        codes = _reap(children, DONE_GRACE)
         failed = {r: c for r, c in codes.items() if c != 0}
         if failed:
             r, c = next(iter(failed.items()))
@@ -231,9 +234,9 @@ def _busy_ticks() -> dict[int, int]:
     return ticks
 
 
-def _reap(children: dict[str, subprocess.Popen[bytes]]) -> dict[str, int]:
-    """Wait up to EXIT_GRACE for every child, then SIGKILL the process groups still there."""
-    deadline = time.monotonic() + EXIT_GRACE
+def _reap(children: dict[str, subprocess.Popen[bytes]], grace: float = EXIT_GRACE) -> dict[str, int]:
+    """Wait up to `grace` seconds for every child, then SIGKILL the process groups still there."""
+    deadline = time.monotonic() + grace
     codes: dict[str, int] = {}
     for r, p in children.items():
         try:
