@@ -545,9 +545,24 @@ def summarise(
         lines += _x_footnote(rs, sol.system.split.cuts)
         lines += _criteria_lines(config, sol, rs, signals)
         diverged = divergence(config, norms, mono_norms, diff)
+        if not diverged and np.all(np.isfinite(sol.y)):
+            lines += _growth_lines(config, sol, mono, rs)
     if diverged:
         lines.append(f"DIVERGED: {diverged}")
     return Summary("\n".join(lines), diverged)
+
+
+def _growth_lines(config: RunConfig, sol: Solution, mono: Solution, rs: Solution) -> list[str]:
+    """The instability monitor's windows along the emulator's states and the monolithic solution, each
+    marked as RS's too or the loop's (hybridlab.analysis.instability, paper-notes N19)."""
+    from hybridlab.analysis.instability import compare_with_reference, monitor
+
+    ref = monitor(rs)
+    lines: list[str] = []
+    for label, s in (("emulator", sol), ("monolithic", mono)):
+        rep = compare_with_reference(monitor(s), ref)
+        lines += rep.summary_lines(f"{config.system} {label}")
+    return lines
 
 
 def check_role(role: str) -> str:
