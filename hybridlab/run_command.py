@@ -364,12 +364,17 @@ def run_command(args: argparse.Namespace) -> int:
         from hybridlab.recorder.rerun_live import LiveView
 
         live = LiveView(config, args.rerun)
+
+    def progress(step: int, t: float) -> None:
+        references.start()  # (once the run steps)
+        bar(step, t)
+
     try:
         res = launch(
             config,
             args.out,
             connect=args.connect or None,
-            progress=lambda step, t: (references.start(), bar(step, t)),
+            progress=progress,
             record=not args.no_record,
             on_samples=live.push if live is not None else None,
             on_batch=live.on_batch if live is not None else None,
