@@ -130,11 +130,12 @@ def test_a_faulty_fmu_aborts_the_run_at_its_step_and_the_recording_keeps_every_s
     code = main([*argv, "--run-id", run_id, "--out", str(tmp_path)])
     err = [line for line in capsys.readouterr().err.splitlines() if not line.startswith("progress")]
     assert code == 3
-    step = 200 if fault == "fail_at" else 199  # doStep from t = 0.2 fails; NaN is read at t = 0.2
+    # the step it could not compute: doStep from t = 0.2 (to step 201) fails; NaN is read at t = 0.2
+    step = 201 if fault == "fail_at" else 200
     (line,) = [line for line in err if "aborted" in line]
     assert line.startswith(f"hybridlab: run aborted at step {step}: physical: fmu linear_specimen"), line
     assert cause in line
     rec = read_run(tmp_path / run_id / "run.mcap")
     assert rec.metadata["abort"]["node"] == "physical" and cause in rec.metadata["abort"]["reason"]
     forces = rec.messages[keys.signal(run_id, "physical", "computational", "measured_force")]
-    assert sorted(m.message.step for m in forces if m.message is not None) == list(range(step + 1))
+    assert sorted(m.message.step for m in forces if m.message is not None) == list(range(step))
