@@ -7,6 +7,7 @@ reproduce it bit for bit (a test checks it); also the fast way to study the emul
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,7 +16,9 @@ from hybridlab.nodes.actuator import ActuatorNode
 from hybridlab.nodes.base import Rows, StepNode
 from hybridlab.nodes.config import RunConfig
 from hybridlab.nodes.substructure import SubstructureNode
-from hybridlab.nodes.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from hybridlab.nodes.trajectory import Trajectory
 
 
 def make_node(config: RunConfig, role: str) -> StepNode:
@@ -53,4 +56,8 @@ def run_inprocess(config: RunConfig) -> Trajectory:
                 samples[n.role].append(n.state())
     wall = time.perf_counter() - start
     t = np.arange(len(samples[plan.roles[0]])) * config.dt_out
+    # (imported here: a role's process imports make_node, and the trajectory's analysis, the
+    # monolithic solver with scipy, would add ~0.4 s to every role's start-up)
+    from hybridlab.nodes.trajectory import Trajectory
+
     return Trajectory(config, t, {r: np.array(v) for r, v in samples.items()}, wall)
