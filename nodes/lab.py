@@ -10,7 +10,7 @@ forces in N, moments in N m.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 from hybridlab.errors import ConfigError
@@ -19,6 +19,8 @@ from hybridlab.mechanics.servo_hydraulic import ServoHydraulic
 ACTUATORS = ("pi-smd", "servo-hydraulic")
 COMPENSATORS = ("none", "horiuchi", "ats")
 CHANNELS = ("x", "y", "delta")
+#: the settings one channel names over the lab's default: ((key, value), ...), keys of ChannelLab
+ChannelOverrides = tuple[tuple[str, Any], ...]
 
 
 @dataclass(frozen=True)
@@ -101,7 +103,9 @@ class ChannelLab:
 @dataclass(frozen=True)
 class Lab:
     """The imperfections of every channel: `default` for all, `channels` overriding it for single
-    channels named "<joint>.<x|y|delta>" (a tuple of (name, ChannelLab); a JSON object on file).
+    channels named "<joint>.<x|y|delta>": a tuple of (name, ((key, value), ...)), only the keys that
+    channel names, every other key its default's (a JSON object on file, {"base.x": {"delay": 0.003}}).
+    A ChannelLab given for a channel names every key (it replaces the default for that channel).
 
     seed: the noise generator's seed (a noisy run is reproducible); servo: the servo-hydraulic loop of
     every channel that uses it; horiuchi_order: the extrapolating polynomial's order; the adaptive
@@ -112,7 +116,7 @@ class Lab:
     """
 
     default: ChannelLab = field(default_factory=ChannelLab)
-    channels: tuple[tuple[str, ChannelLab], ...] = ()
+    channels: tuple[tuple[str, ChannelOverrides], ...] = ()
     seed: int = 0
     servo: ServoHydraulic = field(default_factory=ServoHydraulic)
     horiuchi_order: int = 3
@@ -126,12 +130,26 @@ class Lab:
             if isinstance(self.default, ChannelLab)
             else [f"lab.default = {self.default!r} must be an object of channel settings"]
         )
+        known = {f.name for f in fields(ChannelLab)}
+        overrides: list[tuple[str, ChannelOverrides]] = []
+        for name, given in self.channels:
+            if isinstance(given, ChannelLab):  # every key named
+                given = tuple((k, getattr(given, k)) for k in sorted(known))
+            elif isinstance(given, dict):
+                given = tuple(sorted(given.items()))
+            unknown = [k for k, _ in given if k not in known]
+            if unknown:
+                problems.append(f"lab.channels.{name} has unknown keys {', '.join(map(repr, unknown))}")
+                given = tuple((k, v) for k, v in given if k in known)
+            overrides.append((name, given))
+        object.__setattr__(self, "channels", tuple(overrides))
         names = [n for n, _ in self.channels]
-        for name, ch in self.channels:
+        for name, given in self.channels:
             joint, _, comp = name.partition(".")
             if not joint or comp not in CHANNELS:
                 problems.append(f"lab.channels key {name!r} must be '<joint>.<x|y|delta>'")
-            problems += ch.problems(f"lab.channels.{name}")
+            # the keys it names (every check is of one key alone; the default's are checked above)
+            problems += ChannelLab(**dict(given)).problems(f"lab.channels.{name}")
         if len(set(names)) != len(names):
             problems.append("lab.channels names a channel twice")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -151,15 +169,22 @@ class Lab:
             raise ConfigError(problems)
 
     def channel(self, joint: str, comp: str) -> ChannelLab:
-        """The settings of channel `comp` ("x", "y", "delta") of cut `joint`."""
-        return dict(self.channels).get(f"{joint}.{comp}", self.default)
+        """The settings of channel `comp` ("x", "y", "delta") of cut `joint`: the default's, with the
+        keys its entry in `channels` names replaced."""
+        return self.resolved(f"{joint}.{comp}")
+
+    def resolved(self, name: str) -> ChannelLab:
+        """The settings of the channel named "<joint>.<x|y|delta>" (see `channel`)."""
+        return replace(self.default, **dict(dict(self.channels).get(name, ())))
 
     def joints(self) -> set[str]:
         return {n.partition(".")[0] for n, _ in self.channels}
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        d["channels"] = {n: asdict(c) for n, c in self.channels}
+        d["channels"] = {
+            n: {k: asdict(v) if isinstance(v, Adc) else v for k, v in given} for n, given in self.channels
+        }
         return d
 
     @staticmethod
@@ -182,7 +207,7 @@ class Lab:
                 kwargs["channels"] = ()
             else:
                 kwargs["channels"] = tuple(
-                    (str(n), _channel(c, f"lab.channels.{n}", problems)) for n, c in chans.items()
+                    (str(n), _overrides(c, f"lab.channels.{n}", problems)) for n, c in chans.items()
                 )
         if "servo" in data:
             s = data["servo"]
@@ -199,7 +224,7 @@ class Lab:
         if problems:  # also report what the top level gets wrong, with the channels set aside
             blank = {
                 "default": ChannelLab(),
-                "channels": tuple((n, ChannelLab()) for n, _ in kwargs.get("channels", ())),
+                "channels": tuple((n, ()) for n, _ in kwargs.get("channels", ())),
             }
             try:
                 Lab(**(kwargs | blank))
@@ -210,9 +235,15 @@ class Lab:
 
 
 def _channel(data: Any, where: str, problems: list[str]) -> ChannelLab:
+    return ChannelLab(**dict(_overrides(data, where, problems)))
+
+
+def _overrides(data: Any, where: str, problems: list[str]) -> ChannelOverrides:
+    """The keys a JSON object of channel settings names, with its ADCs built; unknown keys reported.
+    Their values are checked with the default they override (`Lab.__post_init__`)."""
     if not isinstance(data, dict):
         problems.append(f"{where} must be an object, got {data!r}")
-        return ChannelLab()
+        return ()
     known = {f.name for f in fields(ChannelLab)}
     kwargs: dict[str, Any] = {}
     for k, v in data.items():
@@ -225,6 +256,5 @@ def _channel(data: Any, where: str, problems: list[str]) -> ChannelLab:
                 kwargs[k] = Adc(**v)
         else:
             kwargs[k] = v
-    ch = ChannelLab(**kwargs)
-    problems += ch.problems(where)
-    return ch
+    problems += ChannelLab(**kwargs).problems(where)  # every check is of one key alone
+    return tuple(sorted(kwargs.items()))

@@ -7,6 +7,7 @@ transfer function; the filter its bilinear design; noise is reproducible from it
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -414,3 +415,36 @@ def test_the_ats_drift_flag_sets_the_lab_limit() -> None:
     assert lab_from_args(ap.parse_args(["--ats-drift", "1e-4"])).ats_drift == 1e-4
     assert lab_from_args(ap.parse_args(["--ats-drift", "none"])).ats_drift is None
     assert lab_from_args(ap.parse_args([])).ats_drift == Lab().ats_drift == 3e-5
+
+
+def _readme_lab_example() -> str:
+    """The `--lab FILE` example of the README, as it is written there."""
+    text = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
+    start = text.index("`--lab FILE` sets them per channel")
+    start = text.index('`{"default"', start) + 1
+    return text[start : text.index("`", start)]
+
+
+def test_a_channel_entry_overrides_only_the_keys_it_names() -> None:
+    lab = Lab.from_dict(
+        {"default": {"force_filter": 20}, "channels": {"base.x": {"delay": 0.003, "force_adc": {"range": 2e5}}}}
+    )
+    x, y = lab.channel("base", "x"), lab.channel("base", "y")
+    assert (x.delay, x.force_filter, x.force_adc) == (0.003, 20, Adc(2e5, 16))
+    assert (y.delay, y.force_filter, y.force_adc) == (0.0, 20, None)
+    assert Lab.from_dict(lab.to_dict()) == lab  # config.json keeps what the channel names, no more
+    assert lab.to_dict()["channels"] == {"base.x": {"delay": 0.003, "force_adc": {"range": 2e5, "bits": 16}}}
+
+
+def test_the_readmes_lab_example_runs_distributed(tmp_path: Path) -> None:
+    """The README's --lab example, a real `hybridlab run` of HS1 well past step 111, where a channel
+    entry that replaced the default (and so lost its 20 Hz force filter) tripped the ADC's range."""
+    example = _readme_lab_example()
+    lab_file = tmp_path / "lab.json"
+    lab_file.write_text(example)
+    assert json.loads(example)["channels"]["base.x"]["delay"] == 0.003
+    r = cli("run", "--system", "HS1", "--duration", "0.4", "--lab", str(lab_file), "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "steps            400" in r.stdout
+    saved = json.loads(next(tmp_path.glob("HS1-*/config.json")).read_text())["lab"]
+    assert saved["default"]["force_filter"] == 20 and saved["channels"]["base.x"]["delay"] == 0.003
