@@ -24,6 +24,7 @@ Measured on the 2-core target machine (/work/shared/MEASURED.md, peer mode, expl
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import socket
@@ -53,6 +54,13 @@ _ENDPOINT = re.compile(r"tcp/(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-
 #: clearly worse; the machine is noisy (the same runs gave 34-42 µs when the CPUs were kept busy).
 EXPRESS = True
 CLIENT_CONNECT_TIMEOUT_MS = 30_000
+#: how long a client waits for its router to accept connections [s]: a few seconds by default (a user at a
+#: terminal); docker-compose, whose services may start before their router, sets 30
+CONNECT_TIMEOUT_ENV = "HYBRIDLAB_CONNECT_TIMEOUT"
+DEFAULT_CONNECT_TIMEOUT = 5.0
+#: once the router accepts connections, how long zenoh may take to open an authenticated session [ms]
+#: (a refused password is retried by zenoh until this timeout)
+HANDSHAKE_TIMEOUT_MS = 3_000
 
 
 def validate_endpoint(endpoint: object) -> str:
@@ -144,6 +152,32 @@ def _credential(name: str) -> str | None:
     return text
 
 
+def users_file_problems(path: str) -> list[str]:
+    """What is wrong with zenoh's user:password dictionary file at `path` (empty if nothing): it must
+    exist, be UTF-8 and hold one "user:password" per non-empty line, neither part empty."""
+    try:
+        with open(path, encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    except FileNotFoundError:
+        return [f"users file {path!r} does not exist (expected lines of user:password)"]
+    except UnicodeDecodeError:
+        return [f"users file {path!r} is not UTF-8 text (expected lines of user:password)"]
+    except OSError as exc:
+        return [f"users file {path!r} cannot be read ({exc.strerror or exc})"]
+    bad = [i for i, ln in enumerate(lines, 1) if ln.strip() and not all(ln.partition(":")[::2])]
+    if bad:
+        return [f"users file {path!r}, line {bad[0]}: expected user:password"]
+    if not any(ln.strip() for ln in lines):
+        return [f"users file {path!r} is empty (expected lines of user:password)"]
+    return []
+
+
+def users_in_file(path: str) -> set[str]:
+    """The user names of a valid users file (`users_file_problems` empty)."""
+    with open(path, encoding="utf-8") as f:
+        return {ln.partition(":")[0] for ln in f.read().splitlines() if ln.strip()}
+
+
 class Security:
     """Zenoh user/password authentication and, on a router, access control for hybridlab's keys.
 
@@ -167,10 +201,22 @@ class Security:
         problems = []
         if (user is None) != (password is None):
             problems.append(f"zenoh credentials need both a user and a password ({USER_ENV}, {PASSWORD_ENV})")
-        if users_file is not None and not os.path.isfile(users_file):
-            problems.append(f"users file {users_file!r} does not exist (expected lines of user:password)")
+        if users_file is not None:
+            problems += users_file_problems(users_file)
         if (writers or readers) and users_file is None:
             problems.append("access control (writers, readers) needs a users file to authenticate them")
+        elif users_file is not None and not problems:
+            known = users_in_file(users_file)
+            for what, names in (("writer", writers), ("reader", readers)):
+                unknown = [u for u in names if u not in known]
+                if unknown:
+                    problems.append(
+                        f"{what} {unknown[0]!r} is not a user of {users_file!r} "
+                        f"(its users: {', '.join(sorted(known))})"
+                    )
+            both = set(writers) & set(readers)
+            if both:
+                problems.append(f"user {sorted(both)[0]!r} is both a writer and a reader")
         if problems:
             raise ConfigError(problems)
         self.user, self.password, self.users_file = user, password, users_file
@@ -197,6 +243,15 @@ class Security:
 def _zenoh_message(exc: Exception) -> str:
     """A zenoh error as one line, without the source location of zenoh's build."""
     return re.sub(r"\s+at \S+\.rs:\d+\.?$", "", " ".join(str(exc).split()))
+
+
+def zenoh_error_line(exc: Exception) -> str:
+    """A zenoh error met while opening a session, as one line naming its cause."""
+    text = _zenoh_message(exc)
+    in_use = re.search(r"bound to (\S+?):? \[.*Address already in use", text)
+    if in_use is not None:
+        return f"listen endpoint {in_use[1]}: address already in use (another process listens there)"
+    return "zenoh: " + re.sub(r" at /\S+\.rs:\d+\.?", "", text)
 
 
 def router_config_from_file(
@@ -300,6 +355,122 @@ def zenoh_config(
     for key, value in settings.items():
         config.insert_json5(key, json.dumps(value))
     return config
+
+
+#: `hybridlab node`, `record` and `replay --publish` started by hand in peer mode with neither --listen nor
+#: --connect: each process listens on its own loopback port, PEER_PORT_ENV (7450 by default) plus its
+#: index in PEER_PROCESSES, and connects to all the others' (zenoh retries a peer's connects in the
+#: background, so the processes may start in any order). One such run at a time per machine and port.
+PEER_PORT_ENV = "HYBRIDLAB_PEER_PORT"
+DEFAULT_PEER_PORT = 7450
+PEER_PROCESSES = ("coordinator", "computational", "actuator", "physical", "recorder", "replay")
+
+
+def default_peer_endpoints(process: str) -> tuple[list[str], list[str]]:
+    """(listen, connect) of `process` (one of PEER_PROCESSES) in the by-hand peer mesh on loopback."""
+    text = os.environ.get(PEER_PORT_ENV, "").strip() or str(DEFAULT_PEER_PORT)
+    last = 65535 - len(PEER_PROCESSES) + 1
+    if not text.isdigit() or not 1024 <= int(text) <= last:
+        raise ConfigError(f"{PEER_PORT_ENV}={text!r} must be a port number from 1024 to {last}")
+    ports = {p: int(text) + i for i, p in enumerate(PEER_PROCESSES)}
+    endpoint = {p: f"tcp/127.0.0.1:{port}" for p, port in ports.items()}
+    return [endpoint[process]], [e for p, e in endpoint.items() if p != process]
+
+
+def connect_timeout() -> float:
+    """How long a client waits for its router to accept connections [s] (CONNECT_TIMEOUT_ENV)."""
+    text = os.environ.get(CONNECT_TIMEOUT_ENV, "").strip()
+    if not text:
+        return DEFAULT_CONNECT_TIMEOUT
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and 0 < value <= 3600):
+        raise ConfigError(f"{CONNECT_TIMEOUT_ENV}={text!r} must be a number of seconds from 0 to 3600")
+    return value
+
+
+def _accepts(endpoint: str, timeout: float) -> bool:
+    """Whether something accepts a stream connection at `endpoint` (tcp/HOST:PORT or a Unix socket)."""
+    unix = _UNIX_ENDPOINT.fullmatch(endpoint)
+    try:
+        if unix is not None:
+            with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
+                sock.settimeout(timeout)
+                sock.connect(unix["path"])
+            return True
+        match = _ENDPOINT.fullmatch(endpoint)
+        if match is None:
+            return False
+        host = match["host"].strip("[]")
+        with socket.create_connection((host, int(match["port"])), timeout=timeout):
+            return True
+    except OSError:
+        return False
+
+
+def check_router(
+    connect: Sequence[str],
+    *,
+    publishes: bool,
+    security: Security | None = None,
+    timeout: float | None = None,
+) -> None:
+    """Fail early, in one line, where a client of the router(s) at `connect` would not work: nothing
+    accepts connections there within `timeout` [s] (default `connect_timeout()`); the router refuses the
+    credentials (`security`, by default the environment's); or, if this process `publishes`, its user may
+    not publish on hybridlab/** (zenoh's access control denies silently: a liveliness token declared here
+    is looked for at the router, which answers for the tokens it accepted). ConfigError naming the cause."""
+    if not connect:
+        raise ConfigError("zenoh client mode needs --connect tcp/HOST:PORT (the router to use)")
+    for endpoint in connect:
+        validate_endpoint(endpoint)
+    security = security or Security.from_env()
+    wait = connect_timeout() if timeout is None else timeout
+    where = ", ".join(connect)
+    deadline = time.monotonic() + wait
+    while not any(_accepts(e, min(1.0, wait)) for e in connect):
+        if time.monotonic() >= deadline:
+            raise ConfigError(
+                f"router {where}: not reachable (nothing accepted a connection within {wait:g} s; "
+                f"{CONNECT_TIMEOUT_ENV} sets how long to wait)"
+            )
+        time.sleep(0.1)
+    who = f"user {security.user!r}" if security.user else f"no user given ({USER_ENV}, {PASSWORD_ENV})"
+    conf = zenoh_config(mode="client", connect=connect, security=security)
+    conf.insert_json5("connect/timeout_ms", json.dumps(HANDSHAKE_TIMEOUT_MS))
+    try:
+        session = zenoh.open(conf)
+    except zenoh.ZError:
+        raise ConfigError(f"router {where}: authentication failed or not reachable ({who})") from None
+    try:
+        if publishes and not _router_accepts_token(session):
+            raise ConfigError(
+                f"{who} may not publish on {ACL_KEYS[0]} at router {where}: "
+                "it is a reader, or not one of the router's writers"
+            )
+    finally:
+        session.close()
+
+
+def _router_accepts_token(session: zenoh.Session, timeout: float = 2.0) -> bool:
+    """Whether a liveliness token declared by `session` reaches its router: a liveliness query for it is
+    answered twice, by this session and by the router (zenoh 1.10's replies carry no replier id); once
+    if the router denied the token."""
+    me = str(session.info.zid())
+    key = f"{ACL_KEYS[0].removesuffix('/**')}/_access_check/{me}"
+    token = session.liveliness().declare_token(key)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            replies = session.liveliness().get(key, timeout=max(0.1, deadline - time.monotonic()))
+            if sum(r.ok is not None for r in replies) >= 2:
+                return True
+            time.sleep(0.05)
+        return False
+    finally:
+        token.undeclare()
 
 
 def declare_publisher(session: zenoh.Session, key: str, *, express: bool = EXPRESS) -> zenoh.Publisher:

@@ -261,7 +261,10 @@ def _lab_problems(config: RunConfig) -> list[str]:
             f"(expected one of {', '.join(sorted(cuts)) or 'none'})"
         )
     nyquist = 0.5 / config.dt
-    for name, ch in (("default", lab.default), *((f"channels.{n}", lab.resolved(n)) for n, _ in lab.channels)):
+    for name, ch in (
+        ("default", lab.default),
+        *((f"channels.{n}", lab.resolved(n)) for n, _ in lab.channels),
+    ):
         if ch.force_filter is not None and ch.force_filter >= nyquist:
             out.append(
                 f"lab.{name}.force_filter = {ch.force_filter!r} Hz must be below the Nyquist "

@@ -427,7 +427,10 @@ def _readme_lab_example() -> str:
 
 def test_a_channel_entry_overrides_only_the_keys_it_names() -> None:
     lab = Lab.from_dict(
-        {"default": {"force_filter": 20}, "channels": {"base.x": {"delay": 0.003, "force_adc": {"range": 2e5}}}}
+        {
+            "default": {"force_filter": 20},
+            "channels": {"base.x": {"delay": 0.003, "force_adc": {"range": 2e5}}},
+        }
     )
     x, y = lab.channel("base", "x"), lab.channel("base", "y")
     assert (x.delay, x.force_filter, x.force_adc) == (0.003, 20, Adc(2e5, 16))
