@@ -39,6 +39,7 @@ services:
     <<: *role
     command: ["node", "coordinator", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447", "--with-recorder"]
     environment:
+      HYBRIDLAB_CONNECT_TIMEOUT: "30"  # s: a service may start before the router
       HYBRIDLAB_ZENOH_USER: coordinator
       HYBRIDLAB_ZENOH_PASSWORD_FILE: /run/secrets/zenoh_password
     secrets:
@@ -49,6 +50,7 @@ services:
     <<: *role
     command: ["node", "computational", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447"]
     environment:
+      HYBRIDLAB_CONNECT_TIMEOUT: "30"  # s: a service may start before the router
       HYBRIDLAB_ZENOH_USER: computational
       HYBRIDLAB_ZENOH_PASSWORD_FILE: /run/secrets/zenoh_password
     secrets:
@@ -59,6 +61,7 @@ services:
     <<: *role
     command: ["node", "actuator", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447"]
     environment:
+      HYBRIDLAB_CONNECT_TIMEOUT: "30"  # s: a service may start before the router
       HYBRIDLAB_ZENOH_USER: actuator
       HYBRIDLAB_ZENOH_PASSWORD_FILE: /run/secrets/zenoh_password
     secrets:
@@ -69,6 +72,7 @@ services:
     <<: *role
     command: ["node", "physical", "--config", "/config/config.json", "--mode", "client", "--connect", "tcp/router:7447"]
     environment:
+      HYBRIDLAB_CONNECT_TIMEOUT: "30"  # s: a service may start before the router
       HYBRIDLAB_ZENOH_USER: physical
       HYBRIDLAB_ZENOH_PASSWORD_FILE: /run/secrets/zenoh_password
     secrets:
@@ -82,6 +86,7 @@ services:
       - ./deploy/config.json:/config/config.json:ro
       - ./runs:/runs
     environment:
+      HYBRIDLAB_CONNECT_TIMEOUT: "30"  # s: a service may start before the router
       HYBRIDLAB_ZENOH_USER: recorder
       HYBRIDLAB_ZENOH_PASSWORD_FILE: /run/secrets/zenoh_password
     secrets:

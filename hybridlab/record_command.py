@@ -95,8 +95,14 @@ def replay_command(args: argparse.Namespace) -> int:
         from hybridlab.recorder.replay import publish
 
         st = publish(rec, _zenoh_conf(args), speed=args.speed, wait=args.wait)
-        note = "" if st.matched else f" (no subscriber appeared within {args.wait:g} s)"
-        print(f"published {st.messages} messages on {st.keys} keys in {st.seconds:.2f} s{note}{salvaged}")
+        if not st.matched:
+            print(
+                f"hybridlab: replay reached nobody: no subscriber appeared within {args.wait:g} s "
+                f"(start `hybridlab record --run-id ID --out FILE --all-keys` first){salvaged}",
+                file=sys.stderr,
+            )
+            return EXIT_ABORTED
+        print(f"published {st.messages} messages on {st.keys} keys in {st.seconds:.2f} s{salvaged}")
         return 0
     if args.substitute:
         from hybridlab.recorder.replay import substitute

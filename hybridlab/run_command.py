@@ -222,23 +222,33 @@ def run_command(args: argparse.Namespace) -> int:
             connect=args.connect or None,
             progress=bar,
             record=not args.no_record,
-            on_samples=live.push if live is not None else None,
+            on_samples=live.feed if live is not None else None,
         )
     except AbortError as e:
-        if live is not None:
-            live.close()
         bar.close()
+        _close_live(live)
         print(f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}", file=sys.stderr)
         return EXIT_ABORTED
     bar.close()
-    if live is not None:
-        live.close()
+    _close_live(live)
     traj = res.trajectory
     mcap = res.run_dir / "run.mcap"
     print(summary(config, traj, _recorded_signals(mcap)))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))
     return 0
+
+
+def _close_live(live: object) -> None:
+    """Close the live view; if it was lost, one line says so (the run went on without it)."""
+    if live is None:
+        return
+    from hybridlab.recorder.rerun_live import LiveView
+
+    assert isinstance(live, LiveView)
+    live.close()
+    if live.lost is not None:
+        print(f"hybridlab: live view lost ({live.lost}); the run went on without it", file=sys.stderr)
 
 
 def _recorded_signals(mcap: Path) -> JointSignals | None:

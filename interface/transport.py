@@ -53,7 +53,6 @@ _ENDPOINT = re.compile(r"tcp/(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9][A-Za-z0-9.-
 #: median round trip was 0-20% lower with express in 5 of 6 paired runs (e.g. 121 vs 130 µs), never
 #: clearly worse; the machine is noisy (the same runs gave 34-42 µs when the CPUs were kept busy).
 EXPRESS = True
-CLIENT_CONNECT_TIMEOUT_MS = 30_000
 #: how long a client waits for its router to accept connections [s]: a few seconds by default (a user at a
 #: terminal); docker-compose, whose services may start before their router, sets 30
 CONNECT_TIMEOUT_ENV = "HYBRIDLAB_CONNECT_TIMEOUT"
@@ -344,8 +343,8 @@ def zenoh_config(
         settings["scouting/gossip/enabled"] = False
     if mode == "client":
         # A client started before its router (docker-compose's depends_on only orders the starts)
-        # retries for CLIENT_CONNECT_TIMEOUT_MS instead of failing at once; zenoh.open waits that long.
-        settings["connect/timeout_ms"] = CLIENT_CONNECT_TIMEOUT_MS
+        # retries for connect_timeout() instead of failing at once; zenoh.open waits that long.
+        settings["connect/timeout_ms"] = round(1000 * connect_timeout())
         settings["connect/retry"] = {
             "period_init_ms": 100,
             "period_max_ms": 1000,
@@ -437,7 +436,7 @@ def check_router(
                 f"{CONNECT_TIMEOUT_ENV} sets how long to wait)"
             )
         time.sleep(0.1)
-    who = f"user {security.user!r}" if security.user else f"no user given ({USER_ENV}, {PASSWORD_ENV})"
+    who = f"user {security.user!r}" if security.user else f"no user given: set {USER_ENV}, {PASSWORD_ENV}"
     conf = zenoh_config(mode="client", connect=connect, security=security)
     conf.insert_json5("connect/timeout_ms", json.dumps(HANDSHAKE_TIMEOUT_MS))
     try:
