@@ -70,7 +70,7 @@ def _whole(name: str, *, least: int) -> Callable[[str], int]:
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a whole number") from None
         if v < least:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be >= {least}")
+            raise argparse.ArgumentTypeError(f"{name} = {v} must be >= {least}")
         return v
 
     return parse
@@ -292,7 +292,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--duration", type=_positive("--duration"), default=20.0, help="end time of every run, s (20)"
     )
     d.add_argument("--dt", type=_positive("--dt"), default=1e-3, help="lockstep step, s (1e-3)")
-    d.add_argument("--delays", default="0,1,2,3,5,7,10", help="delays, ms, comma-separated (0,1,2,3,5,7,10)")
+    d.add_argument(
+        "--delays-ms",
+        "--delays",
+        dest="delays",
+        default="0,1,2,3,5,7,10",
+        help="transport delays, ms, comma-separated (0,1,2,3,5,7,10)",
+    )
     d.add_argument(
         "--compensations", default="none,horiuchi,ats", help="compensators to compare (none,horiuchi,ats)"
     )

@@ -18,10 +18,10 @@ def _delays(spec: str) -> list[float]:
         values = [float(x) for x in spec.split(",") if x.strip()]
     except ValueError:
         raise ConfigError(
-            f"--delays {spec!r}: expected milliseconds separated by commas, e.g. 0,1,2,5"
+            f"--delays-ms {spec!r}: expected milliseconds separated by commas, e.g. 0,1,2,5"
         ) from None
     if not values or any(not 0 <= v < 1e3 for v in values):
-        raise ConfigError(f"--delays {spec!r}: every delay must be from 0 to 1000 ms")
+        raise ConfigError(f"--delays-ms {spec!r}: every delay must be from 0 to 1000 ms")
     return [1e-3 * v for v in values]
 
 

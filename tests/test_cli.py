@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -62,3 +63,100 @@ def test_bad_input_is_one_line(args: list[str], message: str) -> None:
     assert message in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert "Traceback" not in r.stderr
+
+
+# ---- every failure a user can cause: one line, exit status 2, before anything starts (issue 16) ----
+
+
+def in_process(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:
+    """hybridlab.cli.main(args) in this process: (exit status, stdout, stderr)."""
+    from hybridlab.cli import main
+
+    try:
+        code = main(list(args))
+    except SystemExit as e:  # argparse: --help, --version, a bad flag
+        code = e.code if isinstance(e.code, int) else 2
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["simulate", "--out", "/nonexistent/dir/x.npz"], "directory '/nonexistent/dir' does not exist"),
+        (["node", "computational", "--config", "nofile.json"], "--config 'nofile.json' is not a file"),
+        (["run", "--dt", "-1e-3"], "--dt = '-1e-3' must be a positive finite number"),
+        (["run", "--delay", "-1e-3", "--no-record"], "--delay = -0.001 must be a non-negative"),
+        (["delays", "--delays", "-1,2"], "--delays-ms '-1,2': every delay must be from 0 to 1000 ms"),
+        (["simulate", "--rtol", "2"], "--rtol = '2' must be below 1"),
+        (["sweep", "--verify", "-1"], "--verify = -1 must be >= 0"),
+        (["run", "--rerun", "out.txt"], "--rerun 'out.txt': expected nothing (a new viewer)"),
+        (["node", "physical", "--config", "README.md", "--mode", "client"], "--mode client needs --connect"),
+        (["node", "pilot", "--config", "README.md"], "role = 'pilot' (expected one of"),
+    ],
+)
+def test_bad_input_is_refused_in_one_line_before_anything_starts(
+    capsys: pytest.CaptureFixture[str], args: list[str], message: str
+) -> None:
+    code, _, err = in_process(capsys, *args)
+    assert code == 2, err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_paths_that_cannot_be_written_or_read_are_refused(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    a_file = tmp_path / "a-file"
+    a_file.write_text("x")
+    for args, message in (
+        (["run", "--out", str(a_file)], "is a file (expected a directory"),
+        (["view", str(a_file), "--save", str(tmp_path / "t.txt")], "expected a file name ending in .rrd"),
+        (["replay", str(tmp_path / "none.mcap")], "is not a file (expected an MCAP recording)"),
+        (["replay", str(a_file), "--speed", "2"], "--speed paces --publish: give --publish too"),
+    ):
+        code, _, err = in_process(capsys, *args)
+        assert code == 2 and message in err and len(err.strip().splitlines()) == 1, (args, err)
+
+
+def test_node_cpus_must_be_cpus_of_this_machine(
+    capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    beyond = max(os.sched_getaffinity(0)) + 5
+    monkeypatch.setenv("HYBRIDLAB_NODE_CPUS", str(beyond))
+    code, _, err = in_process(capsys, "run", "--duration", "0.01", "--out", str(tmp_path))
+    assert code == 2 and f"HYBRIDLAB_NODE_CPUS='{beyond}': expected CPUs among" in err, err
+    assert not any(tmp_path.iterdir())  # refused before the run was set up
+
+
+def test_help_gives_units_choices_environment_and_version(capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+    import re
+
+    from hybridlab.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    units = ("[", ", s", " s)", " s,", "rad/s", ", m", ", rad", ", ms", "dimensionless", "number of",
+             "processes", "seed", "order", "times the", "N sampled")  # fmt: skip
+    for name, p in sub.choices.items():
+        for a in p._actions:
+            if not a.option_strings or a.nargs == 0:
+                continue
+            if a.choices is not None and a.metavar is not None:  # else argparse shows {a,b,...}
+                assert all(str(c) in (a.help or "") for c in a.choices), (name, a.option_strings)
+            numeric = a.type is not None and a.type not in (str, Path)
+            if numeric and a.choices is None:
+                assert any(u in (a.help or "") for u in units), f"{name} {a.option_strings[0]}: {a.help}"
+    code, out, _ = in_process(capsys, "--help")
+    assert code == 0
+    source = "".join(
+        f.read_text() for d in ("hybridlab", "nodes", "interface", "recorder") for f in Path(d).glob("*.py")
+    )
+    named = set(re.findall(r"HYBRIDLAB_[A-Z_]+[A-Z]", source)) | {
+        f"{v}_FILE" for v in ("HYBRIDLAB_ZENOH_USER", "HYBRIDLAB_ZENOH_PASSWORD")
+    }
+    assert named >= {"HYBRIDLAB_NODE_CPUS", "HYBRIDLAB_MESH", "HYBRIDLAB_PEER_PORT"}
+    missing = sorted(v for v in named if v not in out)
+    assert not missing, f"not in hybridlab --help: {missing}"
+    code, out, _ = in_process(capsys, "--version")
+    assert code == 0 and re.fullmatch(r"hybridlab \d+\.\d+\.\d+\n", out)

@@ -252,3 +252,81 @@ def test_bad_router_config_files_are_one_line_config_errors(tmp_path: Path) -> N
         router_config_from_file(str(DEPLOY_CONFIG))  # /run/secrets/zenoh_users: only in the container
     with pytest.raises(ConfigError, match="not valid"):
         router_config_from_file(str(DEPLOY_CONFIG), listen=["udp/nowhere"], users_file=str(users))
+
+
+# ---- the router's failures reach the user as one line naming the cause, in seconds (issue 16) ----
+
+A_FEW_SECONDS = 20.0  # s: generous on a shared 2-core machine (measured ~5-7 s including start-up)
+
+
+def _node_against(
+    endpoint: str, env: dict[str, str], config: Path
+) -> tuple[subprocess.CompletedProcess[str], float]:
+    start = time.monotonic()
+    done = subprocess.run(
+        [sys.executable, "-m", "hybridlab.cli", "node", "computational", "--config", str(config),
+         "--mode", "client", "--connect", endpoint],
+        capture_output=True, text=True, timeout=120, env=_env_without_credentials() | env,
+    )  # fmt: skip
+    return done, time.monotonic() - start
+
+
+@pytest.fixture
+def run_config(tmp_path: Path) -> Path:
+    from hybridlab.nodes.config import RunConfig
+
+    path = tmp_path / "config.json"
+    RunConfig(run_id=f"auth-{os.getpid()}", system="HS1", duration=0.05).save(path)
+    return path
+
+
+@pytest.mark.parametrize(
+    ("who", "message"),
+    [
+        (
+            {USER_ENV: LAB[0], PASSWORD_ENV: "not-the-password"},
+            "authentication failed or not reachable (user 'lab')",
+        ),
+        ({}, "authentication failed or not reachable (no user given: set HYBRIDLAB_ZENOH_USER"),
+        (
+            {USER_ENV: GUEST[0], PASSWORD_ENV: GUEST[1]},
+            "user 'guest' may not publish on hybridlab/** at router",
+        ),
+    ],
+)
+def test_a_refused_node_says_why_in_one_line(
+    router: str, run_config: Path, who: dict[str, str], message: str
+) -> None:
+    done, seconds = _node_against(router, who, run_config)
+    assert done.returncode == 2, done.stderr
+    assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "Traceback" not in done.stderr and seconds < A_FEW_SECONDS, seconds
+
+
+def test_a_router_that_is_not_there_is_one_line(run_config: Path) -> None:
+    from hybridlab.interface.transport import free_tcp_endpoint
+
+    nobody = free_tcp_endpoint()
+    done, seconds = _node_against(nobody, {"HYBRIDLAB_CONNECT_TIMEOUT": "1"}, run_config)
+    assert done.returncode == 2 and f"router {nobody}: not reachable" in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and seconds < A_FEW_SECONDS
+
+
+def test_router_input_errors_are_one_line(router: str, tmp_path: Path) -> None:
+    """A malformed users file, a writer it does not list, and a port already in use (the router of
+    the fixture's): each one line, exit status 2."""
+    bad = tmp_path / "bad-users"
+    bad.write_text("lab-without-password\n")
+    good = tmp_path / "users"
+    good.write_text(f"{LAB[0]}:{LAB[1]}\n")
+    for args, message in (
+        (["--users-file", str(bad), "--writers", "lab"], "line 1: expected user:password"),
+        (["--users-file", str(good), "--writers", "nosuchuser"], "writer 'nosuchuser' is not a user of"),
+        (["--listen", router], f"listen endpoint {router}: address already in use"),
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "hybridlab.cli", "router", *args],
+            capture_output=True, text=True, timeout=60, env=_env_without_credentials(),
+        )  # fmt: skip
+        assert done.returncode == 2, (args, done.stderr)
+        assert message in done.stderr and len(done.stderr.strip().splitlines()) == 1, (args, done.stderr)
