@@ -36,7 +36,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
     v.add_argument(
         "--scale",
         type=_scale,
-        help=f"magnification of the support frames' displacements in 3D, dimensionless ({DEFAULT_SCALE_TEXT})",
+        help=f"magnification of the support frames' 3D displacements, dimensionless ({DEFAULT_SCALE_TEXT})",
     )
 
 
