@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -160,3 +161,112 @@ def test_help_gives_units_choices_environment_and_version(capsys: pytest.Capture
     assert not missing, f"not in hybridlab --help: {missing}"
     code, out, _ = in_process(capsys, "--version")
     assert code == 0 and re.fullmatch(r"hybridlab \d+\.\d+\.\d+\n", out)
+
+
+# ---- a run started by hand, as the README writes it: default peer mode, no endpoints given ----
+
+
+def _free_port_block(n: int) -> int:
+    """The first of `n` consecutive loopback ports that are free now."""
+    import socket
+
+    for _ in range(50):
+        with socket.socket() as s:
+            s.bind(("127.0.0.1", 0))
+            base = s.getsockname()[1]
+        if base + n > 65535:
+            continue
+        try:
+            socks = []
+            for port in range(base, base + n):
+                sock = socket.socket()
+                socks.append(sock)
+                sock.bind(("127.0.0.1", port))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise AssertionError("no block of free loopback ports")
+
+
+class _Processes:
+    """Processes started by a test, each its own process group, ended by its group id."""
+
+    def __init__(self, env: dict[str, str], logs: Path) -> None:
+        self.env, self.logs, self.procs = env, logs, {}  # type: ignore[var-annotated]
+
+    def start(self, name: str, *args: str) -> subprocess.Popen[bytes]:
+        log = open(self.logs / f"{name}.log", "wb")  # noqa: SIM115 - closed by the process's end
+        p = subprocess.Popen(
+            [*CLI, *args], stdout=log, stderr=subprocess.STDOUT, env=self.env, start_new_session=True
+        )
+        log.close()
+        self.procs[name] = p
+        return p
+
+    def wait(self, name: str, timeout: float) -> int:
+        return self.procs[name].wait(timeout)
+
+    def log(self, name: str) -> str:
+        return (self.logs / f"{name}.log").read_text()
+
+    def end(self) -> None:
+        import signal
+
+        for p in self.procs.values():
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGKILL)
+            p.wait(10)
+
+
+@pytest.fixture
+def by_hand(tmp_path: Path) -> Iterator[_Processes]:
+    from hybridlab.interface.transport import PEER_PROCESSES
+
+    env = os.environ | {"HYBRIDLAB_PEER_PORT": str(_free_port_block(len(PEER_PROCESSES)))}
+    procs = _Processes(env, tmp_path)
+    try:
+        yield procs
+    finally:
+        procs.end()
+
+
+def test_a_run_started_by_hand_in_peer_mode_runs_and_is_recorded(by_hand: _Processes, tmp_path: Path) -> None:
+    """README: `hybridlab node ROLE --config runs/<id>/config.json` for every role, the coordinator
+    with --with-recorder, and `hybridlab record --run-id ID --out FILE --config ...`, each in its own
+    terminal, no endpoints given; then `replay FILE --publish` into a second `record --all-keys` (and,
+    with nobody recording, a replay that says so and exits 3)."""
+    from hybridlab.nodes.config import RunConfig
+    from hybridlab.recorder.reader import read_run
+
+    config = RunConfig(run_id=f"byhand-{os.getpid()}", system="HS1", duration=0.05)
+    path = tmp_path / config.run_id / "config.json"
+    config.save(path)
+    mcap = tmp_path / "run.mcap"
+    by_hand.start("recorder", "record", "--run-id", config.run_id, "--out", str(mcap), "--config", str(path))
+    for role in ("computational", "actuator", "physical"):
+        by_hand.start(role, "node", role, "--config", str(path))
+    by_hand.start("coordinator", "node", "coordinator", "--config", str(path), "--with-recorder")
+    for name in ("coordinator", "computational", "actuator", "physical", "recorder"):
+        assert by_hand.wait(name, 150) == 0, by_hand.log(name)
+    assert "50 steps" in by_hand.log("coordinator")
+    assert "done: 50 steps" in by_hand.log("physical")
+    recorded = read_run(mcap)
+    assert sum(len(m) for m in recorded.messages.values()) > 0
+
+    by_hand.start("nobody", "replay", str(mcap), "--publish", "--wait", "1")  # nobody records it
+    assert by_hand.wait("nobody", 60) == 3, by_hand.log("nobody")
+    assert "replay reached nobody: no subscriber appeared within 1 s" in by_hand.log("nobody")
+
+    copy = tmp_path / "copy.mcap"
+    by_hand.start(
+        "copy", "record", "--run-id", config.run_id, "--out", str(copy), "--all-keys", "--timeout", "30"
+    )
+    by_hand.start("replay", "replay", str(mcap), "--publish", "--wait", "60")
+    assert by_hand.wait("replay", 120) == 0, by_hand.log("replay")
+    assert by_hand.wait("copy", 120) == 0, by_hand.log("copy")
+    assert "published" in by_hand.log("replay") and copy.stat().st_size > 0
+    topics = {t for t, ms in read_run(copy).messages.items() if ms}
+    assert topics == {t for t, ms in recorded.messages.items() if ms}
