@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -270,3 +271,70 @@ def test_a_run_started_by_hand_in_peer_mode_runs_and_is_recorded(by_hand: _Proce
     assert "published" in by_hand.log("replay") and copy.stat().st_size > 0
     topics = {t for t, ms in read_run(copy).messages.items() if ms}
     assert topics == {t for t, ms in recorded.messages.items() if ms}
+
+
+# ---- a live view that is lost never ends a run ----
+
+VIEWER_STAND_IN = """
+import sys, time
+import rerun as rr
+rr.init("viewer-stand-in")
+print(rr.serve_grpc(grpc_port=int(sys.argv[1])), flush=True)
+time.sleep(300)
+"""
+
+
+def _lost_view_run(tmp_path: Path, url: str, duration: str) -> subprocess.CompletedProcess[str]:
+    done = run("run", "--duration", duration, "--rerun", url, "--out", str(tmp_path / "runs"), timeout=300)
+    assert done.returncode == 0, done.stderr
+    lost = [ln for ln in done.stderr.splitlines() if ln.startswith("hybridlab: live view lost")]
+    assert len(lost) == 1 and "the run went on without it" in lost[0], done.stderr
+    assert f"steps            {round(float(duration) * 1000)}" in done.stdout
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    assert (run_dir / "trajectory.npz").stat().st_size > 0 and (run_dir / "run.mcap").stat().st_size > 0
+    return done
+
+
+def test_an_unreachable_viewer_loses_the_live_view_not_the_run(tmp_path: Path) -> None:
+    from hybridlab.interface.transport import free_tcp_endpoint
+
+    port = free_tcp_endpoint().rsplit(":", 1)[1]
+    done = _lost_view_run(tmp_path, f"rerun+http://127.0.0.1:{port}/proxy", "0.1")
+    assert "no viewer accepts connections" in done.stderr
+
+
+def test_a_viewer_that_goes_away_mid_run_loses_the_live_view_not_the_run(tmp_path: Path) -> None:
+    import signal
+    import threading
+
+    from hybridlab.interface.transport import free_tcp_endpoint
+
+    port = free_tcp_endpoint().rsplit(":", 1)[1]
+    viewer = subprocess.Popen(
+        [sys.executable, "-c", VIEWER_STAND_IN, port],
+        stdout=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        assert viewer.stdout is not None
+        url = viewer.stdout.readline().strip()
+        assert url.startswith("rerun+http://"), url
+        runs = tmp_path / "runs"
+
+        def end_viewer_once_running() -> None:  # the run's directory appears as it starts
+            deadline = time.monotonic() + 200
+            while time.monotonic() < deadline and not any(runs.glob("*/computational.log")):
+                time.sleep(0.1)
+            time.sleep(2.0)
+            os.killpg(viewer.pid, signal.SIGKILL)
+
+        killer = threading.Thread(target=end_viewer_once_running, daemon=True)
+        killer.start()
+        _lost_view_run(tmp_path, url, "3")
+        killer.join(5)
+        assert viewer.poll() is not None, "the viewer was ended only after the run"
+    finally:
+        if viewer.poll() is None:
+            os.killpg(viewer.pid, signal.SIGKILL)
+        viewer.wait(10)
