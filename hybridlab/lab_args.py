@@ -63,6 +63,8 @@ def lab_from_args(args: argparse.Namespace) -> Lab:
             raise ConfigError(f"--lab {path}: {e.strerror}") from None
         except json.JSONDecodeError as e:
             raise ConfigError(f"--lab {path}: not valid JSON ({e.msg} at line {e.lineno})") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"--lab {path}: not UTF-8 text (expected JSON)") from None
         lab = Lab.from_dict(data)
     flags = {
         "delay": getattr(args, "delay", None),

@@ -171,6 +171,8 @@ def structure_from_args(args: argparse.Namespace) -> object:
         raise ConfigError(f"--structure {path}: {e.strerror}") from None
     except json.JSONDecodeError as e:
         raise ConfigError(f"--structure {path}: not valid JSON ({e.msg} at line {e.lineno})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"--structure {path}: not UTF-8 text (expected JSON)") from None
     return RunConfig.from_dict({"run_id": "x", "system": "linear", "structure": data}).structure
 
 

@@ -219,9 +219,11 @@ class RunConfig:
     @staticmethod
     def load(path: Path) -> RunConfig:
         try:
-            data = json.loads(Path(path).read_text())
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
         except json.JSONDecodeError as e:
             raise ConfigError(f"{path}: not valid JSON ({e.msg} at line {e.lineno})") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"{path}: not UTF-8 text (expected a run's config.json)") from None
         return RunConfig.from_dict(data)
 
     def with_changes(self, **changes: Any) -> RunConfig:
