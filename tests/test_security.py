@@ -139,6 +139,7 @@ def test_deploy_router_config_has_the_rules_of_hybridlab_router(tmp_path: Path) 
     users.write_text("")
     deploy = router_config_from_file(str(DEPLOY_CONFIG), users_file=str(users))
     subjects = _subjects(deploy)
+    users.write_text("".join(f"{u}:pw\n" for group in subjects.values() for u in group))  # all its users
     assert set(subjects) == {"writers", "readers"}
     rules = zenoh.Config()  # zenoh's normal form of both blocks: every optional field spelled out
     rules.insert_json5("access_control", json.dumps(access_control(subjects["writers"], subjects["readers"])))
