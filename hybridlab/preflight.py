@@ -27,7 +27,9 @@ def problems(args: argparse.Namespace) -> list[str]:
     if cmd == "delays":
         out += _writable_file("--out", args.out, made=True)
     if cmd == "view" and args.save is not None:
-        if args.save.suffix != ".rrd":
+        if args.save.is_dir():
+            out.append(f"--save {str(args.save)!r} is a directory (expected a file name ending in .rrd)")
+        elif args.save.suffix != ".rrd":
             out.append(f"--save {str(args.save)!r}: expected a file name ending in .rrd")
         else:
             out += _writable_file("--save", args.save)
