@@ -22,7 +22,7 @@ ENVIRONMENT_HELP = """environment:
   HYBRIDLAB_ZENOH_USER_FILE, HYBRIDLAB_ZENOH_PASSWORD_FILE
                         the same read from files (e.g. Docker secrets); set one of each pair only
   HYBRIDLAB_CONNECT_TIMEOUT
-                        s a client waits for its router to accept connections (5)
+                        seconds a client waits for its router to accept connections (5)
   HYBRIDLAB_PEER_PORT   first loopback port of a run started by hand in peer mode (7450): the
                         coordinator listens on it, computational, actuator, physical, recorder
                         and replay on the next ones, each connecting to all the others
