@@ -42,7 +42,7 @@ def problems(args: argparse.Namespace) -> list[str]:
             out.append(f"role = {args.role!r} (expected one of {', '.join(ROLES)})")
         if args.with_recorder and args.role != "coordinator":
             out.append("--with-recorder is for the coordinator only")
-    if cmd in ("node", "record") and args.config is not None and not args.config.is_file():
+    if cmd in ("node", "record", "compile") and args.config is not None and not args.config.is_file():
         out.append(f"--config {str(args.config)!r} is not a file (expected a run's config.json)")
     if cmd == "replay":
         if args.speed is not None and not args.publish:

@@ -3,8 +3,8 @@ answer is an exit status of 0, 2 or 3, and a failure is one line, never a traceb
 
 Every subcommand is fuzzed in this process through `hybridlab.cli.main`, with its own argument checks
 and configuration building real; the step that would start processes or a long computation (the
-launcher, a node's or router's zenoh session, the recorder, the sweep's cluster, the solver, the Rerun
-viewer, sympy) is replaced by one that stops the command there, counted as a success. Each command line
+launcher, a node's or router's zenoh session, the recorder, the sweep's cluster, the solver, numba's
+compilation, the Rerun viewer, sympy) is replaced by one that stops the command there, counted as a success. Each command line
 has a time limit; the count of tried command lines is printed.
 """
 
@@ -68,12 +68,14 @@ def dry(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     import hybridlab.recorder.rerun_live as rerun_live
     import hybridlab.recorder.rerun_view as rerun_view
     import hybridlab.sweep_command as sweep_command
+    import hybridlab.nodes.warmup as warmup
 
     for module, name in (
         (launcher, "launch"), (shell, "run_node"), (coordinator, "run_coordinator"), (zenoh, "open"),
         (recorder, "record"), (replay, "publish"), (replay, "substitute"), (rerun_live, "LiveView"),
         (rerun_view, "save_rrd"), (rerun_view, "spawn_viewer"), (sweep_command, "dask_client"),
         (delay_study, "study"), (commands, "simulate"), (commands, "linear_modes"), (derive, "main"),
+        (warmup, "compile_run"),
     ):  # fmt: skip
         monkeypatch.setattr(module, name, _started)
     monkeypatch.setenv("HYBRIDLAB_CONNECT_TIMEOUT", "0.2")
