@@ -4,8 +4,8 @@ answer is an exit status of 0, 2 or 3, and a failure is one line, never a traceb
 Every subcommand is fuzzed in this process through `hybridlab.cli.main`, with its own argument checks
 and configuration building real; the step that would start processes or a long computation (the
 launcher, a node's or router's zenoh session, the recorder, the sweep's cluster, the solver, numba's
-compilation, the Rerun viewer, sympy) is replaced by one that stops the command there, counted as a success. Each command line
-has a time limit; the count of tried command lines is printed.
+compilation, the Rerun viewer, sympy) is replaced by one that stops the command there, counted as a
+success. Each command line has a time limit; the count of tried command lines is printed.
 """
 
 from __future__ import annotations
@@ -63,12 +63,12 @@ def dry(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     import hybridlab.nodes.coordinator as coordinator
     import hybridlab.nodes.launcher as launcher
     import hybridlab.nodes.shell as shell
+    import hybridlab.nodes.warmup as warmup
     import hybridlab.recorder.recorder as recorder
     import hybridlab.recorder.replay as replay
     import hybridlab.recorder.rerun_live as rerun_live
     import hybridlab.recorder.rerun_view as rerun_view
     import hybridlab.sweep_command as sweep_command
-    import hybridlab.nodes.warmup as warmup
 
     for module, name in (
         (launcher, "launch"), (shell, "run_node"), (coordinator, "run_coordinator"), (zenoh, "open"),
