@@ -205,7 +205,10 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="the distributed emulator: every lab role its own zenoh process")
     r.add_argument("--system", default="HS1", help="RS, HS1, HS2, HS3, or linear (default HS1)")
     r.add_argument(
-        "--omega", type=_non_negative("--omega"), default=1.75, help="ground frequency Omega, rad/s (1.75)"
+        "--omega",
+        type=_non_negative("--omega"),
+        help="ground frequency Omega, rad/s (1.75; with --system linear the structure's excitation, "
+        "default its own, 10)",
     )
     r.add_argument(
         "--amplitude",
@@ -262,7 +265,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--max-kinetic-energy",
         type=_positive("--max-kinetic-energy"),
         metavar="J",
-        help="divergence guard: kinetic energy of a substructure node [J]",
+        help="divergence guard: kinetic energy of a substructure node [J] (default: twice the crane's "
+        "energy scale, 1,430 J at the default A and Omega; README)",
     )
     r.add_argument(
         "--rerun",
@@ -278,6 +282,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=Path,
         metavar="FILE",
         help="with --system linear: JSON of the linear structure (paper-notes N15; default: its defaults)",
+    )
+    r.add_argument(
+        "--specimen",
+        type=Path,
+        metavar="MAPPING",
+        help="the physical specimen as a co-simulation FMU: JSON of its mapping (README, 'Your own FMU')",
     )
     add_lab_args(r)
 

@@ -32,6 +32,7 @@ START_REPEAT = 0.1  # s between repeats of Start until every role has begun
 LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
 Progress = Callable[[int, float], None]
 Samples = Callable[[list[int], dict[str, list[np.ndarray]]], None]  # steps, role -> state at each step
+Batches = Callable[[msg.Batch], None]  # a Batch a node sent for the recorder (keys.log), decoded
 Status = Callable[[str], None]  # a line saying what the run waits for
 
 
@@ -65,6 +66,7 @@ def run_coordinator(
     on_abort: Callable[[AbortError], None] | None = None,
     listeners: tuple[str, ...] = (),
     on_samples: Samples | None = None,
+    on_batch: Batches | None = None,
     status: Status | None = None,
 ) -> Trajectory:
     """Coordinate one run; returns the sampled trajectory or raises AbortError naming node and step.
@@ -72,7 +74,8 @@ def run_coordinator(
     `external` is polled for a failure noticed outside zenoh (the launcher's view of its children);
     `on_abort` is called with the verdict before the abort is sent and the session closes; Start waits
     for the liveliness token of every role in `listeners` (the recorder), so they miss nothing;
-    `on_samples` gets the state samples as they complete (a live view).
+    `on_samples` gets the state samples as they complete (a live view); `on_batch` every node's Batch
+    of sent messages, in zenoh's thread (a live view's per-step signals: keep it short).
     """
     run, roles = config.run_id, plan_of(config.system).roles
     board = _Board(states={r: {} for r in roles})
@@ -139,6 +142,8 @@ def run_coordinator(
             if isinstance(batch, msg.Batch):
                 with board.lock:
                     signals.add_batch(batch)
+                if on_batch is not None:
+                    on_batch(batch)
 
         subs = [
             session.declare_subscriber(keys.control_all(run), on_control),
@@ -198,11 +203,22 @@ def _culprit(stalls: dict[str, tuple[str, int, str, float]]) -> AbortError:
     return AbortError(node, step, reason)
 
 
+def _reached(board: _Board, e: AbortError) -> int:
+    """The step at which a process the launcher saw fail stopped the run: a role's last state sample,
+    or for another process (the recorder) the step every role had reached."""
+    with board.lock:
+        if e.node in board.last_step:
+            return board.last_step[e.node]
+        if board.last_step:
+            return min(board.last_step.get(r, 0) for r in board.states)
+    return e.step
+
+
 def _check_external(board: _Board, external: Callable[[], AbortError | None] | None) -> None:
     if external is not None:
         e = external()
         if e is not None:
-            board.fail(AbortError(e.node, board.last_step.get(e.node, e.step), e.reason))
+            board.fail(AbortError(e.node, _reached(board, e), e.reason))
     if board.abort is not None:
         raise board.abort
 

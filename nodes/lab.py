@@ -15,8 +15,9 @@ from typing import Any
 
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.servo_hydraulic import ServoHydraulic
+from hybridlab.nodes.fmu_mapping import FmuMapping
 
-ACTUATORS = ("pi-smd", "servo-hydraulic")
+ACTUATORS = ("pi-smd", "servo-hydraulic", "fmu")
 COMPENSATORS = ("none", "horiuchi", "ats")
 CHANNELS = ("x", "y", "delta")
 #: the settings one channel names over the lab's default: ((key, value), ...), keys of ChannelLab
@@ -41,7 +42,8 @@ class ChannelLab:
     """One interface channel's imperfections.
 
     delay: pure transport delay between the command and the actuator's controller [s];
-    actuator: "pi-smd" (the paper's, Eqs. 73-74) or "servo-hydraulic" (`mechanics.servo_hydraulic`);
+    actuator: "pi-smd" (the paper's, Eqs. 73-74), "servo-hydraulic" (`mechanics.servo_hydraulic`) or
+    "fmu" (a co-simulation FMU, `fmu` its mapping: `hybridlab.nodes.fmu_mapping`);
     displacement_noise / force_noise: standard deviation of white sensor noise, one sample per step;
     displacement_adc / force_adc: the sensors' converters (None: ideal);
     force_filter: cutoff [Hz] of the lab's second-order Butterworth filter on the measured force;
@@ -58,6 +60,7 @@ class ChannelLab:
     force_filter: float | None = None
     compensation: str = "none"
     compensation_delay: float | None = None
+    fmu: FmuMapping | None = None
 
     def problems(self, where: str) -> list[str]:
         out: list[str] = []
@@ -77,6 +80,12 @@ class ChannelLab:
         number("compensation_delay", self.compensation_delay, optional=True)
         if self.actuator not in ACTUATORS:
             out.append(f"{where}.actuator = {self.actuator!r} (expected one of {', '.join(ACTUATORS)})")
+        if self.actuator == "fmu" and not isinstance(self.fmu, FmuMapping):
+            out.append(f"{where}.actuator = 'fmu' needs {where}.fmu, the FMU's mapping (--actuator-fmu FILE)")
+        elif self.fmu is not None and self.actuator != "fmu":
+            out.append(f"{where}.fmu is set, but {where}.actuator = {self.actuator!r}, not 'fmu'")
+        if isinstance(self.fmu, FmuMapping):
+            out += self.fmu.interface_problems("actuator", (), f"{where}.fmu")
         if self.compensation not in COMPENSATORS:
             out.append(
                 f"{where}.compensation = {self.compensation!r} (expected one of {', '.join(COMPENSATORS)})"
@@ -144,12 +153,12 @@ class Lab:
             overrides.append((name, given))
         object.__setattr__(self, "channels", tuple(overrides))
         names = [n for n, _ in self.channels]
-        for name, given in self.channels:
+        for name, _ in self.channels:
             joint, _, comp = name.partition(".")
             if not joint or comp not in CHANNELS:
                 problems.append(f"lab.channels key {name!r} must be '<joint>.<x|y|delta>'")
-            # the keys it names (every check is of one key alone; the default's are checked above)
-            problems += ChannelLab(**dict(given)).problems(f"lab.channels.{name}")
+            if isinstance(self.default, ChannelLab) and not self.default.problems("lab.default"):
+                problems += self.resolved(name).problems(f"lab.channels.{name}")  # the default's: above
         if len(set(names)) != len(names):
             problems.append("lab.channels names a channel twice")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -175,16 +184,19 @@ class Lab:
 
     def resolved(self, name: str) -> ChannelLab:
         """The settings of the channel named "<joint>.<x|y|delta>" (see `channel`)."""
-        return replace(self.default, **dict(dict(self.channels).get(name, ())))
+        given = dict(dict(self.channels).get(name, ()))
+        merged = replace(self.default, **given)
+        if "fmu" not in given and merged.actuator != "fmu":  # an FMU mapping belongs to actuator 'fmu'
+            merged = replace(merged, fmu=None)
+        return merged
 
     def joints(self) -> set[str]:
         return {n.partition(".")[0] for n, _ in self.channels}
 
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
-        d["channels"] = {
-            n: {k: asdict(v) if isinstance(v, Adc) else v for k, v in given} for n, given in self.channels
-        }
+        d["default"] = _channel_dict(self.default)
+        d["channels"] = {n: {k: _value_dict(v) for k, v in given} for n, given in self.channels}
         return d
 
     @staticmethod
@@ -222,6 +234,10 @@ class Lab:
                 except ConfigError as e:
                     problems += [f"lab.{p}" for p in e.problems]
         if problems:  # also report what the top level gets wrong, with the channels set aside
+            base = kwargs.get("default", ChannelLab())
+            if not base.problems("lab.default"):  # each channel's settings over a sound default
+                for n, given in kwargs.get("channels", ()):
+                    problems += replace(base, **dict(given)).problems(f"lab.channels.{n}")
             blank = {
                 "default": ChannelLab(),
                 "channels": tuple((n, ()) for n, _ in kwargs.get("channels", ())),
@@ -234,13 +250,28 @@ class Lab:
         return Lab(**kwargs)
 
 
+def _channel_dict(c: ChannelLab) -> dict[str, Any]:
+    d = asdict(c)
+    d["fmu"] = c.fmu.to_dict() if c.fmu is not None else None
+    return d
+
+
+def _value_dict(v: Any) -> Any:
+    """One channel setting as JSON: an ADC or FMU mapping as its object, anything else as is."""
+    if isinstance(v, Adc):
+        return asdict(v)
+    return v.to_dict() if isinstance(v, FmuMapping) else v
+
+
 def _channel(data: Any, where: str, problems: list[str]) -> ChannelLab:
-    return ChannelLab(**dict(_overrides(data, where, problems)))
+    ch = ChannelLab(**dict(_overrides(data, where, problems)))
+    problems += ch.problems(where)
+    return ch
 
 
 def _overrides(data: Any, where: str, problems: list[str]) -> ChannelOverrides:
-    """The keys a JSON object of channel settings names, with its ADCs built; unknown keys reported.
-    Their values are checked with the default they override (`Lab.__post_init__`)."""
+    """The keys a JSON object of channel settings names, with its ADCs and FMU mapping built; unknown
+    keys reported. Their values are checked over the default they override (`Lab.__post_init__`)."""
     if not isinstance(data, dict):
         problems.append(f"{where} must be an object, got {data!r}")
         return ()
@@ -254,7 +285,11 @@ def _overrides(data: Any, where: str, problems: list[str]) -> ChannelOverrides:
                 problems.append(f"{where}.{k} = {v!r} must be an object {{range, bits}}")
             else:
                 kwargs[k] = Adc(**v)
+        elif k == "fmu" and v is not None:
+            try:
+                kwargs[k] = FmuMapping.from_dict(v, f"{where}.fmu")
+            except ConfigError as e:
+                problems.extend(e.problems)
         else:
             kwargs[k] = v
-    problems += ChannelLab(**kwargs).problems(where)  # every check is of one key alone
     return tuple(sorted(kwargs.items()))

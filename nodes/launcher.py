@@ -30,7 +30,7 @@ from hybridlab.interface.transport import (
 )
 from hybridlab.nodes import warmup
 from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.coordinator import Progress, Samples, Status, run_coordinator
+from hybridlab.nodes.coordinator import Batches, Progress, Samples, Status, run_coordinator
 from hybridlab.nodes.plan import plan_of
 from hybridlab.nodes.shell import NODE_CPUS_ENV
 from hybridlab.nodes.trajectory import Trajectory
@@ -92,6 +92,7 @@ def launch(
     progress: Progress | None = None,
     record: bool = True,
     on_samples: Samples | None = None,
+    on_batch: Batches | None = None,
     status: Status | None = None,
 ) -> LaunchResult:
     """Start every role of `config` as a process (and the MCAP recorder, writing run_dir/run.mcap),
@@ -184,6 +185,7 @@ def launch(
             on_abort=on_abort,
             listeners=("recorder",) if record else (),
             on_samples=on_samples,
+            on_batch=on_batch,
             status=status,
         )
         codes = _reap(children)
