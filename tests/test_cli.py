@@ -130,6 +130,21 @@ def test_node_cpus_must_be_cpus_of_this_machine(
     assert not any(tmp_path.iterdir())  # refused before the run was set up
 
 
+def _takes_a_number(action: object) -> bool:
+    """Whether a flag's type turns "1" or "0.5" into a number (or numbers: X,R pairs)."""
+    kind = getattr(action, "type", None)
+    if kind is None or kind in (str, Path):
+        return False
+    for text in ("1", "0.5"):
+        try:
+            v = kind(text)
+        except Exception:
+            continue
+        values = v if isinstance(v, tuple) else (v,)
+        return all(isinstance(x, int | float) or x is None for x in values)
+    return False
+
+
 def test_help_gives_units_choices_environment_and_version(capsys: pytest.CaptureFixture[str]) -> None:
     import argparse
     import re
@@ -146,8 +161,7 @@ def test_help_gives_units_choices_environment_and_version(capsys: pytest.Capture
                 continue
             if a.choices is not None and a.metavar is not None:  # else argparse shows {a,b,...}
                 assert all(str(c) in (a.help or "") for c in a.choices), (name, a.option_strings)
-            numeric = a.type is not None and a.type not in (str, Path)
-            if numeric and a.choices is None:
+            if _takes_a_number(a) and a.choices is None:
                 assert any(u in (a.help or "") for u in units), f"{name} {a.option_strings[0]}: {a.help}"
     code, out, _ = in_process(capsys, "--help")
     assert code == 0

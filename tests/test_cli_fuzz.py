@@ -74,7 +74,7 @@ def dry(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
         (launcher, "launch"), (shell, "run_node"), (coordinator, "run_coordinator"), (zenoh, "open"),
         (recorder, "record"), (replay, "publish"), (replay, "substitute"), (rerun_live, "LiveView"),
         (rerun_view, "save_rrd"), (rerun_view, "spawn_viewer"), (sweep_command, "dask_client"),
-        (delay_study, "study"), (commands, "simulate"), (commands, "linear_modes"), (derive, "main"),
+        (delay_study, "study"), (commands, "simulate"), (commands, "linear_poles"), (derive, "main"),
         (warmup, "compile_run"),
     ):  # fmt: skip
         monkeypatch.setattr(module, name, _started)
