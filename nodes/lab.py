@@ -153,12 +153,12 @@ class Lab:
             overrides.append((name, given))
         object.__setattr__(self, "channels", tuple(overrides))
         names = [n for n, _ in self.channels]
-        for name, _ in self.channels:
+        for name, given in self.channels:
             joint, _, comp = name.partition(".")
             if not joint or comp not in CHANNELS:
                 problems.append(f"lab.channels key {name!r} must be '<joint>.<x|y|delta>'")
-            if isinstance(self.default, ChannelLab) and not self.default.problems("lab.default"):
-                problems += self.resolved(name).problems(f"lab.channels.{name}")  # the default's: above
+            if isinstance(self.default, ChannelLab):
+                problems += _channel_problems(self.default, given, f"lab.channels.{name}")
         if len(set(names)) != len(names):
             problems.append("lab.channels names a channel twice")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -184,11 +184,7 @@ class Lab:
 
     def resolved(self, name: str) -> ChannelLab:
         """The settings of the channel named "<joint>.<x|y|delta>" (see `channel`)."""
-        given = dict(dict(self.channels).get(name, ()))
-        merged = replace(self.default, **given)
-        if "fmu" not in given and merged.actuator != "fmu":  # an FMU mapping belongs to actuator 'fmu'
-            merged = replace(merged, fmu=None)
-        return merged
+        return _resolve(self.default, dict(self.channels).get(name, ()))
 
     def joints(self) -> set[str]:
         return {n.partition(".")[0] for n, _ in self.channels}
@@ -235,9 +231,8 @@ class Lab:
                     problems += [f"lab.{p}" for p in e.problems]
         if problems:  # also report what the top level gets wrong, with the channels set aside
             base = kwargs.get("default", ChannelLab())
-            if not base.problems("lab.default"):  # each channel's settings over a sound default
-                for n, given in kwargs.get("channels", ()):
-                    problems += replace(base, **dict(given)).problems(f"lab.channels.{n}")
+            for n, given in kwargs.get("channels", ()):
+                problems += _channel_problems(base, given, f"lab.channels.{n}")
             blank = {
                 "default": ChannelLab(),
                 "channels": tuple((n, ()) for n, _ in kwargs.get("channels", ())),
@@ -248,6 +243,22 @@ class Lab:
                 problems += e.problems if isinstance(e, ConfigError) else [str(e)]
             raise ConfigError(problems)
         return Lab(**kwargs)
+
+
+def _resolve(default: ChannelLab, given: ChannelOverrides) -> ChannelLab:
+    """`default` with the keys a channel names replaced; an FMU mapping belongs to actuator 'fmu', so
+    a channel that names another actuator and no mapping drops the default's."""
+    named = dict(given)
+    merged = replace(default, **named)
+    if "fmu" not in named and merged.actuator != "fmu":
+        merged = replace(merged, fmu=None)
+    return merged
+
+
+def _channel_problems(default: ChannelLab, given: ChannelOverrides, where: str) -> list[str]:
+    """What a channel's settings get wrong over `default`, apart from the default's own problems."""
+    own = set(default.problems(where))
+    return [p for p in _resolve(default, given).problems(where) if p not in own]
 
 
 def _channel_dict(c: ChannelLab) -> dict[str, Any]:
