@@ -4,8 +4,9 @@ Figs. 8-15: one error norm of Eqs. (163)-(165) against Omega for HS1-HS3, at the
 (the cabin base; HS2's boom pivot, paper-notes N8), with HS3's second interface dashed where it applies.
 The y axis is logarithmic (the norms span four decades). Omega where the reference itself is chaotic
 (`hybridlab.analysis.chaos`) are shaded red, "sensitive" ones orange; a hybrid run whose own payload swung
-to the pole (chaos.NEAR_POLE) is marked x on its curve; and the paper's bounds of Sec. 4.2
-(HS1 0.4, HS3 0.7; HS2's 0.04 on Fig. 8) are dotted lines in the system's colour.
+to the pole (chaos.NEAR_POLE) is marked x on its curve, one where the instability monitor found a fast
+mode of the loop's growing (analysis.instability, paper-notes N19) an open triangle; and the paper's
+bounds of Sec. 4.2 (HS1 0.4, HS3 0.7; HS2's 0.04 on Fig. 8) are dotted lines in the system's colour.
 
 Fig. 16: the spectrum of the unforced free vibration (Sec. 4.3) of all four systems, with an inset around
 Omega = 5.4.
@@ -86,7 +87,7 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
     omegas = sorted({r["Omega"] for r in rows})
     regimes = _regimes(rows)
     _shade(ax, regimes, omegas)
-    swung = False
+    swung = grew = False
     for system in ("HS1", "HS2", "HS3"):
         w, v = _series(rows, system, column)
         if not np.isfinite(v).any():
@@ -100,6 +101,11 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
         if own.any():
             ax.plot(w[own], v[own], "x", color=COLORS[system], ms=5)
             swung = True
+        _, loop = _series(rows, system, "loop_windows")
+        growing = np.nan_to_num(loop) > 0
+        if growing.any():
+            ax.plot(w[growing], v[growing], "^", mfc="none", color=COLORS[system], ms=4)
+            grew = True
         if system == "HS3" and not column.endswith("^WS"):
             w2, v2 = _series(rows, system, f"{column}[boom]")
             if np.isfinite(v2).any():
@@ -118,6 +124,8 @@ def norm_figure(rows: list[dict[str, Any]], number: int, column: str, caption: s
         ax.plot([], [], "s", color="tab:orange", alpha=0.3, label="RS sensitive")
     if swung:
         ax.plot([], [], "x", color="grey", label="hybrid payload at the pole")
+    if grew:
+        ax.plot([], [], "^", mfc="none", color="grey", label="a fast mode grows (the loop's, N19)")
     ax.legend(fontsize=8, loc="best")
     ax.grid(True, which="major", alpha=0.3)
     return fig
@@ -156,7 +164,33 @@ def load_spectra(config: SweepConfig) -> dict[str, tuple[np.ndarray, np.ndarray]
     return out
 
 
-def _save(fig: Any, stem: Path) -> list[Path]:
+def burst_figure(t: np.ndarray, series: dict[str, np.ndarray], windows: Any) -> Any:
+    """The cable's stretch rate dR/dt [m/s] against t [s] for each solve in `series` ({label: (m,)}),
+    linear (top) and as log10 |dR/dt| (bottom), the monitor's growth `windows` (GrowthWindow) shaded
+    (paper-notes N19)."""
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(9, 7), sharex=True)
+    for k, (label, v) in enumerate(series.items()):
+        style = {"color": "black", "lw": 1.6} if k == 0 else {"lw": 0.8, "alpha": 0.85}
+        top.plot(t, v, label=label, **style)
+        bottom.semilogy(t, np.maximum(np.abs(v), 1e-12), **style)
+    for w in windows:
+        if w.end >= t[0] and w.start <= t[-1]:
+            for ax in (top, bottom):
+                ax.axvspan(w.start, w.end, color="tab:red", alpha=0.12, lw=0)
+    top.set_ylabel("cable stretch rate dR/dt [m/s]")
+    bottom.set_ylabel("|dR/dt| [m/s]")
+    bottom.set_xlabel("t [s]")
+    top.set_title("HS1, Omega = 1.75: the cable's axial mode in its growth window (shaded)")
+    top.legend(fontsize=7, loc="upper right")
+    top.grid(alpha=0.3)
+    bottom.grid(alpha=0.3, which="both")
+    fig.tight_layout()
+    return fig
+
+
+def save_figure(fig: Any, stem: Path) -> list[Path]:
+    """`fig` as <stem>.png and <stem>.svg, then closed; the two paths."""
     paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
     for p in paths:
         fig.savefig(p, dpi=130 if p.suffix == ".png" else None)
@@ -172,10 +206,10 @@ def write_figures(rows: list[dict[str, Any]], config: SweepConfig) -> dict[int, 
     if config.hybrids:
         for number, column, caption in NORM_FIGURES:
             slug = re.sub(r"[^A-Za-z0-9]+", "_", column)
-            out[number] = _save(
+            out[number] = save_figure(
                 norm_figure(rows, number, column, caption), folder / f"fig{number:02d}_{slug}"
             )
     spectra = load_spectra(config)
     if spectra:
-        out[16] = _save(spectrum_figure(spectra), folder / "fig16_frequency_response")
+        out[16] = save_figure(spectrum_figure(spectra), folder / "fig16_frequency_response")
     return out

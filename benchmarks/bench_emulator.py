@@ -2,11 +2,16 @@
 
     python benchmarks/bench_emulator.py [--system HS1] [--duration 10]
 
-Prints: (1) the emulator's steps/s (every role its own process, zenoh peer mesh over Unix sockets,
-the roles on one CPU, as `hybridlab run` starts them); (2) the same lockstep computed in one process
-(the physics alone); (3) a bare 3-process zenoh ring (one message per edge per step, no computation,
-blocking receive over tcp/127.0.0.1, unpinned: the fixed reference the ratio has always been taken
-against; `bench_ring.py` also has the callback-on-one-CPU ring).
+Prints: (1) the emulator's steps/s (every role its own process, the roles on one CPU, as `hybridlab run`
+starts them: a zenoh peer mesh over loopback TCP, or Unix sockets with HYBRIDLAB_MESH=unix); (2) the
+same lockstep computed in one process (the physics alone); (3) a bare 3-process zenoh ring (one message
+per edge per step, no computation, blocking receive over tcp/127.0.0.1, unpinned: the fixed reference
+the ratio has always been taken against; `bench_ring.py` also has the callback-on-one-CPU ring), and
+the same ring with the scheduler slice the nodes ask for (`HYBRIDLAB_NODE_SLICE_US`, 100 us by
+default); (4) the distribution of the recorded run's step time (p50, p99, p99.9, max: the wall time
+between the first stage's messages of consecutive steps, from the recording's publish times).
+`--system HS1,HS2,HS3` measures each in turn, each with its own ring. Last, (5) the cost of an FMU
+role's step against the built-in one (`fmu_step_costs`).
 """
 
 from __future__ import annotations
@@ -24,25 +29,39 @@ from bench_ring import ring_rate  # beside this file: the bare zenoh ring
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--system", default="HS1")
+    ap.add_argument("--system", default="HS1", help="a system or a comma-separated list (HS1,HS2,HS3)")
     ap.add_argument("--duration", type=float, default=10.0)
     args = ap.parse_args()
+    steps = 0
+    for system in args.system.split(","):
+        steps = measure(system, args.duration)
+    for line in fmu_step_costs(steps):
+        print(line)
+
+
+def measure(system: str, duration: float) -> int:
+    """Measure and print one system's figures; its number of steps."""
     from hybridlab.nodes.config import RunConfig
     from hybridlab.nodes.inprocess import run_inprocess
     from hybridlab.nodes.launcher import launch
+    from hybridlab.nodes.shell import DEFAULT_SLICE_US, NODE_SLICE_ENV
+    from hybridlab.run_command import file_step_times
 
-    cfg = RunConfig(run_id=f"bench-{os.getpid()}", system=args.system, duration=args.duration)
+    cfg = RunConfig(run_id=f"bench-{os.getpid()}-{system}", system=system, duration=duration)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
         res = launch(cfg, Path(tmp))  # with the MCAP recorder attached
         total = time.perf_counter() - t0
         mcap = (res.run_dir / "run.mcap").stat().st_size
-        bare = launch(cfg.with_changes(run_id=f"bench-{os.getpid()}-bare"), Path(tmp), record=False)
+        step_times = file_step_times(res.run_dir / "run.mcap", cfg)
+        bare = launch(cfg.with_changes(run_id=f"{cfg.run_id}-bare"), Path(tmp), record=False)
     dist = cfg.steps / res.trajectory.wall_time
     dist_bare = cfg.steps / bare.trajectory.wall_time
     one = run_inprocess(cfg)
     ring = ring_rate(cfg.steps)  # blocking receive, no work: the transport alone
-    print(f"{args.system}, {cfg.steps} steps of dt = {cfg.dt:g} s")
+    slice_us = os.environ.get(NODE_SLICE_ENV, str(DEFAULT_SLICE_US))
+    ring_sliced = ring_rate(cfg.steps, slice_us=slice_us)  # the same, with the nodes' scheduler slice
+    print(f"{system}, {cfg.steps} steps of dt = {cfg.dt:g} s")
     print(
         f"distributed lockstep   {dist:8,.0f} steps/s  with the recorder "
         f"(wall {res.trajectory.wall_time:.2f} s; "
@@ -51,9 +70,11 @@ def main() -> None:
     print(f"  without the recorder {dist_bare:8,.0f} steps/s")
     print(f"same steps in-process  {cfg.steps / one.wall_time:8,.0f} steps/s  (physics only)")
     print(f"bare 3-process ring    {ring:8,.0f} steps/s  (transport only)")
-    print(f"distributed (recorded) / bare ring = {dist / ring:.2f}")
-    for line in fmu_step_costs(cfg.steps):
-        print(line)
+    print(f"  with the nodes' slice{ring_sliced:8,.0f} steps/s  ({NODE_SLICE_ENV}={slice_us})")
+    print(f"distributed (recorded) / bare ring = {dist / ring:.2f}  (sliced {dist / ring_sliced:.2f})")
+    if step_times is not None:
+        print(f"step time (recorded)   {step_times.line()}")
+    return cfg.steps
 
 
 def fmu_step_costs(steps: int) -> list[str]:

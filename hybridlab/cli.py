@@ -29,6 +29,8 @@ ENVIRONMENT_HELP = """environment:
   HYBRIDLAB_MESH        run's peer mesh: tcp (loopback TCP, default) or unix (Unix sockets)
   HYBRIDLAB_NODE_CPUS   CPUs the lab roles of `run` are pinned to: a list such as 0 or 0,1, or off
                         (default: the least busy CPU)
+  HYBRIDLAB_NODE_SLICE_US
+                        scheduler slice a node asks for, microseconds (100), or off
   HYBRIDLAB_PROFILE     a directory: every node writes its cProfile statistics ROLE.prof there
 exit status: 0 done, 2 bad input (one line naming it), 3 run aborted (the reason and the step)"""
 
@@ -122,6 +124,11 @@ def _solver_args(p: argparse.ArgumentParser, rtol: float = 1e-8, atol: float = 1
         choices=(3, 5),
         default=5,
         help="Radau IIA stages: 5 (order 9, default) or 3 (order 5, scipy's method)",
+    )
+    p.add_argument(
+        "--resolve-growth",
+        action="store_true",
+        help="solve every window of a growing fast mode again with a step limit (paper-notes N19)",
     )
 
 
@@ -273,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="?",
         const="spawn",
         metavar="TARGET",
-        help="stream the crane to Rerun as the run goes: a new viewer (no TARGET), a running one "
+        help="stream what `view` shows to Rerun as the run goes: a new viewer (no TARGET), a running one "
         "(a rerun+http://HOST:PORT/proxy URL), or FILE.rrd; a viewer lost mid-run never ends the run",
     )
 

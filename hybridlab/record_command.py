@@ -114,7 +114,7 @@ def replay_command(args: argparse.Namespace) -> int:
         print(report.line() + salvaged)
         return 0 if report.matches else EXIT_MISMATCH
     from hybridlab.recorder.replay import lockstep_digest, trajectory_from_recording
-    from hybridlab.run_command import summarise
+    from hybridlab.run_command import recorded_step_times, summarise
 
     traj = trajectory_from_recording(rec)
     config = traj.config
@@ -129,7 +129,7 @@ def replay_command(args: argparse.Namespace) -> int:
         print(f"recording: {line}")
     if config.realtime and not any(m.kind == "done" for m in rec.order):
         print("recording: no Done message, so the overruns of the nodes are not known (0 below)")
-    result = summarise(config, traj)
+    result = summarise(config, traj, step_times=recorded_step_times(rec, config))
     print(result.text)
     digest, count = lockstep_digest(rec)
     print(f"recording: {count} lockstep messages, payload SHA-256 {digest}")

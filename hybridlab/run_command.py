@@ -22,8 +22,10 @@ from hybridlab.nodes.config import RunConfig, new_run_id
 if TYPE_CHECKING:
     from hybridlab.analysis.criteria import JointSignals
     from hybridlab.analysis.monolithic import Solution
+    from hybridlab.analysis.step_times import StepTimes
     from hybridlab.nodes.base import StepNode
     from hybridlab.nodes.fmu_mapping import FmuMapping
+    from hybridlab.recorder.reader import Recording
 
 EXIT_ABORTED = 3  # an aborted run, and a completed one that diverged (`Summary.diverged`)
 DEFAULT_OMEGA = 1.75  # rad/s, the crane's ground frequency when --omega is not given
@@ -364,12 +366,17 @@ def run_command(args: argparse.Namespace) -> int:
         from hybridlab.recorder.rerun_live import LiveView
 
         live = LiveView(config, args.rerun)
+
+    def progress(step: int, t: float) -> None:
+        references.start()  # (once the run steps)
+        bar(step, t)
+
     try:
         res = launch(
             config,
             args.out,
             connect=args.connect or None,
-            progress=lambda step, t: (references.start(), bar(step, t)),
+            progress=progress,
             record=not args.no_record,
             on_samples=live.feed if live is not None else None,
             on_batch=live.on_batch if live is not None else None,
@@ -386,7 +393,7 @@ def run_command(args: argparse.Namespace) -> int:
     mcap = res.run_dir / "run.mcap"
     if references.thread.is_alive():
         print("computing the monolithic references (the first run also compiles the solver)", file=sys.stderr)
-    result = summarise(config, traj, traj.signals, references.get())
+    result = summarise(config, traj, traj.signals, references.get(), file_step_times(mcap, config))
     print(result.text)
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))
@@ -406,6 +413,54 @@ def _close_live(live: object) -> None:
     live.close()
     if live.lost is not None:
         print(f"hybridlab: live view lost ({live.lost}); the run went on without it", file=sys.stderr)
+
+
+def _first_signal_key(config: RunConfig) -> str | None:
+    """The key of the first stage's message, published as each step starts (None: no lockstep)."""
+    from hybridlab.interface import keys
+    from hybridlab.nodes.plan import plan_of
+
+    signals = plan_of(config.system).signals
+    if not signals:
+        return None
+    first = signals[0]  # (sorted by producer stage: stage 0's output)
+    return keys.signal(config.run_id, first.producer, first.consumer, first.kind)
+
+
+def _step_times(steps: list[int], publish_ns: list[int]) -> StepTimes | None:
+    from hybridlab.analysis.step_times import StepTimes, step_intervals
+
+    intervals = step_intervals(np.array(steps, dtype=np.int64), np.array(publish_ns, dtype=np.int64))
+    return StepTimes.of(intervals) if intervals.size else None
+
+
+def recorded_step_times(rec: Recording, config: RunConfig) -> StepTimes | None:
+    """The step-time distribution of a recorded run (`hybridlab.analysis.step_times`): the intervals
+    between the publish times of the first stage's messages of consecutive steps (None if the run has
+    no lockstep signal or too few steps)."""
+    key = _first_signal_key(config)
+    recorded = rec.on(key) if key is not None else []
+    return _step_times([m.step for m in recorded], [m.publish_time for m in recorded])
+
+
+def file_step_times(mcap: Path, config: RunConfig) -> StepTimes | None:
+    """`recorded_step_times` of a finished run's MCAP file, reading only that one channel's records
+    (their sequence is the step, undecoded). None without a file, or if it cannot be read so."""
+    key = _first_signal_key(config)
+    if key is None or not mcap.exists():
+        return None
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+
+    steps, times = [], []
+    try:
+        with open(mcap, "rb") as f:
+            for _schema, _channel, m in make_reader(f).iter_messages(topics=[key], log_time_order=False):
+                steps.append(m.sequence)
+                times.append(m.publish_time)
+    except (McapError, OSError):
+        return None
+    return _step_times(steps, times)
 
 
 def _criteria_lines(
@@ -474,9 +529,10 @@ def summary(
     traj: object,
     signals: JointSignals | None = None,
     references: tuple[Solution, Solution | None] | None = None,
+    step_times: StepTimes | None = None,
 ) -> str:
     """The text of `summarise`."""
-    return summarise(config, traj, signals, references).text
+    return summarise(config, traj, signals, references, step_times).text
 
 
 def _x_footnote(rs: Solution, cuts: tuple[object, ...]) -> list[str]:
@@ -500,6 +556,7 @@ def summarise(
     traj: object,
     signals: JointSignals | None = None,
     references: tuple[Solution, Solution | None] | None = None,
+    step_times: StepTimes | None = None,
 ) -> Summary:
     """Steps, wall time, real-time factor, the paper's norms against monolithic RS, the emulator's
     difference to the monolithic solution of the same system, and the benchmark criteria J1-J5 and TI per
@@ -508,7 +565,8 @@ def summarise(
     the monolithic solutions of the system and of RS, if already solved (else they are solved here).
     A partial trajectory (a recording's, `RecordedTrajectory.steps` < config.steps) is compared over
     its own length. The monolithic system is the paper's best case: its PI + spring-mass-damper
-    actuator and no lab imperfections, whatever the run's lab."""
+    actuator and no lab imperfections, whatever the run's lab. `step_times`: the distribution of the
+    wall time of a step (`recorded_step_times`, `file_step_times`), if known."""
     from hybridlab.analysis.monolithic import SolverOptions, simulate
     from hybridlab.analysis.norms import error_norms
     from hybridlab.nodes.trajectory import Trajectory
@@ -528,6 +586,8 @@ def summarise(
     ]
     if config.realtime:
         lines.append(f"overruns         {traj.overruns} of {steps} steps missed the wall clock")
+    if step_times is not None:
+        lines.append(f"step time        {step_times.line()}")
     if config.structure is not None:
         return Summary("\n".join(lines + linear_summary(config, traj)))
     if len(traj.t) < 2:
@@ -558,9 +618,24 @@ def summarise(
         lines += _x_footnote(rs, sol.system.split.cuts)
         lines += _criteria_lines(config, sol, rs, signals)
         diverged = divergence(config, norms, mono_norms, diff)
+        if not diverged and np.all(np.isfinite(sol.y)):
+            lines += _growth_lines(config, sol, mono, rs)
     if diverged:
         lines.append(f"DIVERGED: {diverged}")
     return Summary("\n".join(lines), diverged)
+
+
+def _growth_lines(config: RunConfig, sol: Solution, mono: Solution, rs: Solution) -> list[str]:
+    """The instability monitor's windows along the emulator's states and the monolithic solution, each
+    marked as RS's too or the loop's (hybridlab.analysis.instability, paper-notes N19)."""
+    from hybridlab.analysis.instability import compare_with_reference, monitor
+
+    ref = monitor(rs)
+    lines: list[str] = []
+    for label, s in (("emulator", sol), ("monolithic", mono)):
+        rep = compare_with_reference(monitor(s), ref)
+        lines += rep.summary_lines(f"{config.system} {label}")
+    return lines
 
 
 def check_role(role: str) -> str:
