@@ -238,6 +238,8 @@ def structure_from_args(args: argparse.Namespace) -> object:
         raise ConfigError(f"--structure {path}: {e.strerror}") from None
     except json.JSONDecodeError as e:
         raise ConfigError(f"--structure {path}: not valid JSON ({e.msg} at line {e.lineno})") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"--structure {path}: not UTF-8 text (expected JSON)") from None
     return RunConfig.from_dict({"run_id": "x", "system": "linear", "structure": data}).structure
 
 
@@ -290,7 +292,7 @@ def _is_ideal(lab: object) -> bool:
     from hybridlab.nodes.lab import ChannelLab, Lab
 
     assert isinstance(lab, Lab)
-    return lab.default == ChannelLab() and all(ch == ChannelLab() for _, ch in lab.channels)
+    return lab.default == ChannelLab() and all(lab.resolved(n) == ChannelLab() for n, _ in lab.channels)
 
 
 class _References:
@@ -376,19 +378,17 @@ def run_command(args: argparse.Namespace) -> int:
             connect=args.connect or None,
             progress=progress,
             record=not args.no_record,
-            on_samples=live.push if live is not None else None,
+            on_samples=live.feed if live is not None else None,
             on_batch=live.on_batch if live is not None else None,
             status=bar.status,
         )
     except AbortError as e:
-        if live is not None:
-            live.close()
         bar.close()
+        _close_live(live)
         print(f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}", file=sys.stderr)
         return EXIT_ABORTED
     bar.close()
-    if live is not None:
-        live.close()
+    _close_live(live)
     traj = res.trajectory
     mcap = res.run_dir / "run.mcap"
     if references.thread.is_alive():
@@ -401,6 +401,18 @@ def run_command(args: argparse.Namespace) -> int:
         print(f"hybridlab: run diverged: {result.diverged}", file=sys.stderr)
         return EXIT_ABORTED
     return 0
+
+
+def _close_live(live: object) -> None:
+    """Close the live view; if it was lost, one line says so (the run went on without it)."""
+    if live is None:
+        return
+    from hybridlab.recorder.rerun_live import LiveView
+
+    assert isinstance(live, LiveView)
+    live.close()
+    if live.lost is not None:
+        print(f"hybridlab: live view lost ({live.lost}); the run went on without it", file=sys.stderr)
 
 
 def _first_signal_key(config: RunConfig) -> str | None:
@@ -596,7 +608,8 @@ def summarise(
         for k, v in norms.items():
             lines.append(f"{k:<22}{v:>14.6g}{mono_norms[k]:>14.6g}")
         if not _is_ideal(config.lab):
-            actuators = {ch.actuator for _, ch in config.lab.channels} | {config.lab.default.actuator}
+            lab = config.lab
+            actuators = {lab.resolved(n).actuator for n, _ in lab.channels} | {lab.default.actuator}
             lines.append(
                 "  monolithic: the paper's best case, its PI + spring-mass-damper actuator and no lab"
                 " imperfections"

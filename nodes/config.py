@@ -232,9 +232,11 @@ class RunConfig:
     @staticmethod
     def load(path: Path) -> RunConfig:
         try:
-            data = json.loads(Path(path).read_text())
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
         except json.JSONDecodeError as e:
             raise ConfigError(f"{path}: not valid JSON ({e.msg} at line {e.lineno})") from None
+        except UnicodeDecodeError:
+            raise ConfigError(f"{path}: not UTF-8 text (expected a run's config.json)") from None
         return RunConfig.from_dict(data)
 
     def with_changes(self, **changes: Any) -> RunConfig:
@@ -274,7 +276,10 @@ def _lab_problems(config: RunConfig) -> list[str]:
             f"(expected one of {', '.join(sorted(cuts)) or 'none'})"
         )
     nyquist = 0.5 / config.dt
-    for name, ch in (("default", lab.default), *((f"channels.{n}", c) for n, c in lab.channels)):
+    for name, ch in (
+        ("default", lab.default),
+        *((f"channels.{n}", lab.resolved(n)) for n, _ in lab.channels),
+    ):
         if ch.force_filter is not None and ch.force_filter >= nyquist:
             out.append(
                 f"lab.{name}.force_filter = {ch.force_filter!r} Hz must be below the Nyquist "

@@ -261,18 +261,28 @@ def resolve_run(config: RunConfig) -> RunConfig:
     if config.specimen is not None:
         changes["specimen"] = pinned(config.specimen, "specimen", (), "specimen")
     lab = config.lab
-    overridden = dict(lab.channels)
+    own = {n for n, given in lab.channels if "fmu" in dict(given)}  # channels naming their own FMU
     cuts = [c.joint for c in get_split(config.system).cuts]
-    default_on = tuple(sorted({c for j in cuts for c in ("x", "y", "delta") if f"{j}.{c}" not in overridden}))
+    default_on = tuple(
+        sorted(
+            {
+                c
+                for j in cuts
+                for c in ("x", "y", "delta")
+                if f"{j}.{c}" not in own and lab.channel(j, c).actuator == "fmu"
+            }
+        )
+    )
     if lab.default.fmu is not None and lab.default.actuator == "fmu" and default_on:
         default = replace(lab.default, fmu=pinned(lab.default.fmu, "actuator", default_on, "lab.default.fmu"))
         lab = replace(lab, default=default)
     channels = []
-    for name, ch in lab.channels:
-        if ch.fmu is not None and ch.actuator == "fmu":
+    for name, named in lab.channels:  # the settings each channel names over the default
+        given = dict(named)
+        if given.get("fmu") is not None and lab.resolved(name).actuator == "fmu":
             where = f"lab.channels.{name}.fmu"
-            ch = replace(ch, fmu=pinned(ch.fmu, "actuator", (name.partition(".")[2],), where))
-        channels.append((name, ch))
+            given["fmu"] = pinned(given["fmu"], "actuator", (name.partition(".")[2],), where)
+        channels.append((name, tuple(sorted(given.items()))))
     if problems:
         raise ConfigError(problems)
     lab = replace(lab, channels=tuple(channels))

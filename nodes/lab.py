@@ -10,7 +10,7 @@ forces in N, moments in N m.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 from hybridlab.errors import ConfigError
@@ -20,6 +20,8 @@ from hybridlab.nodes.fmu_mapping import FmuMapping
 ACTUATORS = ("pi-smd", "servo-hydraulic", "fmu")
 COMPENSATORS = ("none", "horiuchi", "ats")
 CHANNELS = ("x", "y", "delta")
+#: the settings one channel names over the lab's default: ((key, value), ...), keys of ChannelLab
+ChannelOverrides = tuple[tuple[str, Any], ...]
 
 
 @dataclass(frozen=True)
@@ -110,7 +112,9 @@ class ChannelLab:
 @dataclass(frozen=True)
 class Lab:
     """The imperfections of every channel: `default` for all, `channels` overriding it for single
-    channels named "<joint>.<x|y|delta>" (a tuple of (name, ChannelLab); a JSON object on file).
+    channels named "<joint>.<x|y|delta>": a tuple of (name, ((key, value), ...)), only the keys that
+    channel names, every other key its default's (a JSON object on file, {"base.x": {"delay": 0.003}}).
+    A ChannelLab given for a channel names every key (it replaces the default for that channel).
 
     seed: the noise generator's seed (a noisy run is reproducible); servo: the servo-hydraulic loop of
     every channel that uses it; horiuchi_order: the extrapolating polynomial's order; the adaptive
@@ -121,7 +125,7 @@ class Lab:
     """
 
     default: ChannelLab = field(default_factory=ChannelLab)
-    channels: tuple[tuple[str, ChannelLab], ...] = ()
+    channels: tuple[tuple[str, ChannelOverrides], ...] = ()
     seed: int = 0
     servo: ServoHydraulic = field(default_factory=ServoHydraulic)
     horiuchi_order: int = 3
@@ -135,12 +139,26 @@ class Lab:
             if isinstance(self.default, ChannelLab)
             else [f"lab.default = {self.default!r} must be an object of channel settings"]
         )
+        known = {f.name for f in fields(ChannelLab)}
+        overrides: list[tuple[str, ChannelOverrides]] = []
+        for name, given in self.channels:
+            if isinstance(given, ChannelLab):  # every key named
+                given = tuple((k, getattr(given, k)) for k in sorted(known))
+            elif isinstance(given, dict):
+                given = tuple(sorted(given.items()))
+            unknown = [k for k, _ in given if k not in known]
+            if unknown:
+                problems.append(f"lab.channels.{name} has unknown keys {', '.join(map(repr, unknown))}")
+                given = tuple((k, v) for k, v in given if k in known)
+            overrides.append((name, given))
+        object.__setattr__(self, "channels", tuple(overrides))
         names = [n for n, _ in self.channels]
-        for name, ch in self.channels:
+        for name, given in self.channels:
             joint, _, comp = name.partition(".")
             if not joint or comp not in CHANNELS:
                 problems.append(f"lab.channels key {name!r} must be '<joint>.<x|y|delta>'")
-            problems += ch.problems(f"lab.channels.{name}")
+            if isinstance(self.default, ChannelLab):
+                problems += _channel_problems(self.default, given, f"lab.channels.{name}")
         if len(set(names)) != len(names):
             problems.append("lab.channels names a channel twice")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -160,8 +178,13 @@ class Lab:
             raise ConfigError(problems)
 
     def channel(self, joint: str, comp: str) -> ChannelLab:
-        """The settings of channel `comp` ("x", "y", "delta") of cut `joint`."""
-        return dict(self.channels).get(f"{joint}.{comp}", self.default)
+        """The settings of channel `comp` ("x", "y", "delta") of cut `joint`: the default's, with the
+        keys its entry in `channels` names replaced."""
+        return self.resolved(f"{joint}.{comp}")
+
+    def resolved(self, name: str) -> ChannelLab:
+        """The settings of the channel named "<joint>.<x|y|delta>" (see `channel`)."""
+        return _resolve(self.default, dict(self.channels).get(name, ()))
 
     def joints(self) -> set[str]:
         return {n.partition(".")[0] for n, _ in self.channels}
@@ -169,7 +192,7 @@ class Lab:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["default"] = _channel_dict(self.default)
-        d["channels"] = {n: _channel_dict(c) for n, c in self.channels}
+        d["channels"] = {n: {k: _value_dict(v) for k, v in given} for n, given in self.channels}
         return d
 
     @staticmethod
@@ -192,7 +215,7 @@ class Lab:
                 kwargs["channels"] = ()
             else:
                 kwargs["channels"] = tuple(
-                    (str(n), _channel(c, f"lab.channels.{n}", problems)) for n, c in chans.items()
+                    (str(n), _overrides(c, f"lab.channels.{n}", problems)) for n, c in chans.items()
                 )
         if "servo" in data:
             s = data["servo"]
@@ -207,9 +230,12 @@ class Lab:
                 except ConfigError as e:
                     problems += [f"lab.{p}" for p in e.problems]
         if problems:  # also report what the top level gets wrong, with the channels set aside
+            base = kwargs.get("default", ChannelLab())
+            for n, given in kwargs.get("channels", ()):
+                problems += _channel_problems(base, given, f"lab.channels.{n}")
             blank = {
                 "default": ChannelLab(),
-                "channels": tuple((n, ChannelLab()) for n, _ in kwargs.get("channels", ())),
+                "channels": tuple((n, ()) for n, _ in kwargs.get("channels", ())),
             }
             try:
                 Lab(**(kwargs | blank))
@@ -219,16 +245,47 @@ class Lab:
         return Lab(**kwargs)
 
 
+def _resolve(default: ChannelLab, given: ChannelOverrides) -> ChannelLab:
+    """`default` with the keys a channel names replaced; an FMU mapping belongs to actuator 'fmu', so
+    a channel that names another actuator and no mapping drops the default's."""
+    named = dict(given)
+    merged = replace(default, **named)
+    if "fmu" not in named and merged.actuator != "fmu":
+        merged = replace(merged, fmu=None)
+    return merged
+
+
+def _channel_problems(default: ChannelLab, given: ChannelOverrides, where: str) -> list[str]:
+    """What a channel's settings get wrong over `default`, apart from the default's own problems."""
+    own = set(default.problems(where))
+    return [p for p in _resolve(default, given).problems(where) if p not in own]
+
+
 def _channel_dict(c: ChannelLab) -> dict[str, Any]:
     d = asdict(c)
     d["fmu"] = c.fmu.to_dict() if c.fmu is not None else None
     return d
 
 
+def _value_dict(v: Any) -> Any:
+    """One channel setting as JSON: an ADC or FMU mapping as its object, anything else as is."""
+    if isinstance(v, Adc):
+        return asdict(v)
+    return v.to_dict() if isinstance(v, FmuMapping) else v
+
+
 def _channel(data: Any, where: str, problems: list[str]) -> ChannelLab:
+    ch = ChannelLab(**dict(_overrides(data, where, problems)))
+    problems += ch.problems(where)
+    return ch
+
+
+def _overrides(data: Any, where: str, problems: list[str]) -> ChannelOverrides:
+    """The keys a JSON object of channel settings names, with its ADCs and FMU mapping built; unknown
+    keys reported. Their values are checked over the default they override (`Lab.__post_init__`)."""
     if not isinstance(data, dict):
         problems.append(f"{where} must be an object, got {data!r}")
-        return ChannelLab()
+        return ()
     known = {f.name for f in fields(ChannelLab)}
     kwargs: dict[str, Any] = {}
     for k, v in data.items():
@@ -246,6 +303,4 @@ def _channel(data: Any, where: str, problems: list[str]) -> ChannelLab:
                 problems.extend(e.problems)
         else:
             kwargs[k] = v
-    ch = ChannelLab(**kwargs)
-    problems += ch.problems(where)
-    return ch
+    return tuple(sorted(kwargs.items()))

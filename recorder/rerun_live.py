@@ -20,8 +20,10 @@ the criteria table J1-J3 and TI, and the payload's path. The cost on the lockste
 
 from __future__ import annotations
 
+import socket
 import time
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 import rerun as rr
@@ -75,11 +77,14 @@ class _Signals:
 class LiveView:
     """A Rerun recording stream fed with the run as it goes.
 
-    target: "spawn" (start a viewer), "grpc://..." / "rerun+http://..." (a running viewer), or a path
-    ending in .rrd (stream into a file, e.g. for a headless machine)."""
+    target: "spawn" (start a viewer), a running viewer's URL ("rerun+http://HOST:PORT/proxy"), or a path
+    ending in .rrd (stream into a file, e.g. for a headless machine). The view never ends a run: a viewer
+    that cannot be reached, or goes away, or a file that cannot be written, sets `lost` (why, one line)
+    and the samples after it are dropped."""
 
     def __init__(self, config: RunConfig, target: str, scale: float = DEFAULT_SCALE) -> None:
-        self.config, self.scale = config, scale
+        self.config, self.scale, self.target = config, scale, target
+        self.lost: str | None = None
         self.joints = tuple(c.joint for c in get_split(config.system).cuts)
         crane = config.system != LINEAR
         # one RS solve before the run: the norms' reference, the camera and the sync plots' squares
@@ -110,14 +115,19 @@ class LiveView:
             )
         )
         self.stream = rr.RecordingStream(APP_ID, recording_id=config.run_id, send_properties=False)
-        if target == "spawn":
-            rr.spawn(executable_path=viewer_executable(), default_blueprint=layout, recording=self.stream)
-        elif target.endswith(".rrd"):
-            Path(target).parent.mkdir(parents=True, exist_ok=True)
-            self.stream.save(target, default_blueprint=layout)
-        else:
-            self.stream.connect_grpc(target, default_blueprint=layout)
-        send_properties(self.stream, config, ("live: streamed as the run went",))
+        try:
+            if target == "spawn":
+                rr.spawn(executable_path=viewer_executable(), default_blueprint=layout, recording=self.stream)
+            elif target.endswith(".rrd"):
+                Path(target).parent.mkdir(parents=True, exist_ok=True)
+                self.stream.save(target, default_blueprint=layout)
+            elif not _accepts(target):
+                self.lost = f"no viewer accepts connections at {target}"
+            else:
+                self.stream.connect_grpc(target, default_blueprint=layout)
+            send_properties(self.stream, config, ("live: streamed as the run went",))
+        except (RuntimeError, OSError) as e:
+            self._lose(e)
         self.send = _Sender(self.stream)
         ex = config.params.excitation
         about = [
@@ -156,6 +166,15 @@ class LiveView:
     def on_batch(self, batch: msg.Batch) -> None:
         """A node's Batch as it arrived (the coordinator decodes it, in zenoh's thread): kept for `push`."""
         self._batches.append(batch)
+
+    def feed(self, steps: list[int], states: dict[str, list[np.ndarray]]) -> None:
+        """`push`, unless the view is lost; a failure to send loses it instead of ending the run."""
+        if self.lost is not None:
+            return
+        try:
+            self.push(steps, states)
+        except (RuntimeError, OSError) as e:
+            self._lose(e)
 
     def push(self, steps: list[int], states: dict[str, list[np.ndarray]]) -> None:
         """Log the samples at `steps` (states[role][i] is role's state at steps[i]) and the signals
@@ -306,16 +325,24 @@ class LiveView:
         """Send what is left (signals, norms, the payload's path, the criteria table) and end the stream."""
         started = time.perf_counter()
         try:
-            self._send()
-            if self.reference is not None:
-                self._push_norms()
-            if self._payload:
-                log_payload_path(self.send, np.concatenate(self._payload))
-            self._send_criteria()
+            if self.lost is None:
+                self._send()
+                if self.reference is not None:
+                    self._push_norms()
+                if self._payload:
+                    log_payload_path(self.send, np.concatenate(self._payload))
+                self._send_criteria()
+                self.stream.flush(timeout_sec=FLUSH_TIMEOUT)
+        except (RuntimeError, OSError) as e:
+            self._lose(e)
         finally:
-            self.stream.flush()
             self.stream.disconnect()
             self.busy += time.perf_counter() - started
+
+    def _lose(self, e: Exception) -> None:
+        """The view is lost (the viewer went away, the file cannot be written): say why, send no more."""
+        if self.lost is None:
+            self.lost = f"{self.target}: {' '.join(str(e).split())}"
 
     def _send_criteria(self) -> None:
         tracking: dict[tuple[str, str], Tracking] = {}
@@ -327,3 +354,17 @@ class LiveView:
         if tracking:
             text = criteria_table(tracking, "Over the steps streamed live.")
             self.send.static("criteria", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN))
+
+
+#: how long closing the live view waits for its last samples to reach the viewer or file [s]
+FLUSH_TIMEOUT = 5.0
+
+
+def _accepts(url: str, timeout: float = 1.0) -> bool:
+    """Whether something accepts TCP connections at the host and port of a viewer's `url`."""
+    parsed = urlsplit(url)
+    try:
+        with socket.create_connection((parsed.hostname or "", parsed.port or 9876), timeout=timeout):
+            return True
+    except (OSError, ValueError):
+        return False
