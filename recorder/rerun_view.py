@@ -751,14 +751,14 @@ def blueprint(layout: Layout) -> rrb.Blueprint:
 
 def viewer_executable() -> str:
     """The Rerun viewer to spawn: the `rerun` beside this Python (a venv's bin, which need not be on
-    PATH), else the first on PATH. RunError saying how to get one."""
+    PATH), else the first on PATH. ConfigError saying how to get one (a set-up problem: exit 2)."""
     beside = Path(sys.executable).parent / "rerun"
     if beside.is_file() and os.access(beside, os.X_OK):
         return str(beside)
     found = shutil.which("rerun")
     if found:
         return found
-    raise RunError(
+    raise ConfigError(
         f"no Rerun viewer: no `rerun` beside {sys.executable} or on PATH "
         f"(pip install rerun-sdk=={rr.__version__} into this environment, or use --save OUT.rrd)"
     )

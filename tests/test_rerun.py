@@ -21,7 +21,7 @@ from rerun.chunk import RrdReader
 from hybridlab.analysis.monolithic import simulate
 from hybridlab.analysis.systems import load_system
 from hybridlab.cli import main
-from hybridlab.errors import ConfigError, RunError
+from hybridlab.errors import ConfigError
 from hybridlab.mechanics.generated import body_cabin_boom
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.nodes.config import RunConfig
@@ -225,12 +225,12 @@ def test_view_spawns_the_viewer_beside_the_interpreter(run: Run, monkeypatch: py
 def test_without_a_viewer_view_says_how_to_get_one(
     run: Run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """No `rerun` beside the interpreter nor on PATH: one line naming the cure, exit 1, nothing spawned."""
+    """No `rerun` beside the interpreter nor on PATH: one line naming the cure, exit 2, nothing spawned."""
     monkeypatch.setattr(sys, "executable", str(tmp_path / "bin" / "python"))
     monkeypatch.setenv("PATH", str(tmp_path))
-    with pytest.raises(RunError, match="pip install rerun-sdk"):
+    with pytest.raises(ConfigError, match="pip install rerun-sdk"):
         viewer_executable()
-    assert run_cli(["view", str(run.mcap)]) == 1
+    assert run_cli(["view", str(run.mcap)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "no Rerun viewer" in err and "--save" in err, err
 
