@@ -159,7 +159,10 @@ def run_coordinator(
             start = codec.encode(msg.Start(run_id=run, config_hash=config.hash(), roles=roles))
             start_pub.put(start)
             started = time.perf_counter()
-            _watch(config, roles, board, progress, external, lambda: start_pub.put(start), on_samples)
+            _watch(
+                config, roles, board, progress, external, lambda: start_pub.put(start), on_samples,
+                signals.complete,
+            )  # fmt: skip
             wall = time.perf_counter() - started
         except AbortError as e:
             if on_abort is not None:
@@ -174,11 +177,6 @@ def run_coordinator(
     every = config.state_every
     n = config.steps // every + 1
     wanted = range(0, n * every, every)
-    late = time.monotonic() + LOST_GRACE  # a Done may overtake its node's last state (another callback)
-    while time.monotonic() < late and (
-        any(k not in board.states[r] for r in roles for k in wanted) or not signals.complete()
-    ):
-        time.sleep(0.01)
     states = {}
     for r in roles:
         got = board.states[r]
@@ -300,8 +298,12 @@ def _watch(
     external: Callable[[], AbortError | None] | None,
     restart: Callable[[], None],
     on_samples: Samples | None = None,
+    settled: Callable[[], bool] = lambda: True,
 ) -> None:
-    """Watch the run to its end; Start is repeated until every role has sent its step-0 state."""
+    """Watch the run to its end; Start is repeated until every role has sent its step-0 state. Once
+    every role is Done, the last state samples (a Done may overtake its node's last state: another
+    callback) and whatever `settled` waits for are given LOST_GRACE to arrive, on the open session,
+    before the last samples go to `on_samples`."""
     quiet = max(5.0, 5 * config.step_deadline)  # no news from any node for this long: abort
     last_news, last_seen, last_start = time.monotonic(), -1, time.monotonic()
     emitted, last_emit = -1, 0.0
@@ -322,6 +324,16 @@ def _watch(
         with board.lock:
             finished = len(board.done) == len(roles)
         if finished:
+            every = config.state_every
+            wanted = range(0, config.steps + 1, every)
+            late = time.monotonic() + LOST_GRACE
+            while time.monotonic() < late:
+                with board.lock:
+                    complete = all(k in board.states[r] for r in roles for k in wanted)
+                if complete and settled():
+                    break
+                board.changed.wait(0.01)
+                board.changed.clear()
             if on_samples is not None:
                 emit(config.steps)
             return
