@@ -26,7 +26,7 @@ def package_root() -> Path:
     return Path(__file__).resolve().parent
 
 
-def _source_dir(name: str) -> Path:
+def source_dir(name: str) -> Path:
     """A subpackage's folder: beside `hybridlab/` in a clone (editable install), inside it when installed."""
     root = package_root()
     inside = root / name
@@ -54,7 +54,7 @@ def choose_cache_dir(env: MutableMapping[str, str] = os.environ) -> Path | None:
     returns the folder set (None: numba's own choice stands)."""
     if env.get(CACHE_ENV):
         return None
-    sources = [_source_dir(d) for d in _SOURCE_DIRS if _source_dir(d).is_dir()]
+    sources = [source_dir(d) for d in _SOURCE_DIRS if source_dir(d).is_dir()]
     if sources and all(writable(d / "__pycache__") for d in sources):
         return None
     for folder in (user_cache_dir(env), Path(tempfile.gettempdir()) / f"hybridlab-numba-{os.getuid()}"):
@@ -68,4 +68,4 @@ def cache_root(env: MutableMapping[str, str] = os.environ) -> Path:
     """The folder that holds (or would hold) this installation's compiled code: NUMBA_CACHE_DIR if set,
     else the generated equations' `__pycache__`."""
     chosen = env.get(CACHE_ENV)
-    return Path(chosen) if chosen else _source_dir("mechanics/generated") / "__pycache__"
+    return Path(chosen) if chosen else source_dir("mechanics/generated") / "__pycache__"

@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from hybridlab.nodes.config import RunConfig
-from hybridlab.numba_cache import cache_root, package_root
+from hybridlab.numba_cache import cache_root, source_dir
 
 STEPS = 10  # steps of the in-process warm-up run: enough to reach every stage's steady code path
 _STAMPS = "hybridlab-compiled"
@@ -29,9 +29,7 @@ _STAMPS = "hybridlab-compiled"
 
 def _sources() -> list[Path]:
     """Every module of the packages that hold numba code (in a clone they sit beside `hybridlab/`)."""
-    root = package_root()
-    numba_code = ("mechanics", "nodes", "analysis")  # the folders with numba kernels
-    dirs = [root.parent / d for d in numba_code] + [root / d for d in numba_code]
+    dirs = [source_dir(d) for d in ("mechanics", "nodes", "analysis")]  # the folders with numba kernels
     return sorted(p for d in dirs if d.is_dir() for p in d.rglob("*.py"))
 
 

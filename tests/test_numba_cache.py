@@ -10,10 +10,19 @@ import pytest
 from hybridlab import numba_cache
 
 
+def _read_only_sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Source folders whose __pycache__ no one, root included, can create: a plain file stands there."""
+    blocked = tmp_path / "site-packages"
+    for d in numba_cache._SOURCE_DIRS:
+        (blocked / d).mkdir(parents=True, exist_ok=True)
+        (blocked / d / "__pycache__").write_text("not a folder")
+    monkeypatch.setattr(numba_cache, "source_dir", lambda name: blocked / name)
+
+
 def test_a_writable_source_tree_keeps_numbas_own_choice(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(numba_cache, "_source_dir", lambda name: tmp_path / name)
+    monkeypatch.setattr(numba_cache, "source_dir", lambda name: tmp_path / name)
     for d in numba_cache._SOURCE_DIRS:
         (tmp_path / d).mkdir(parents=True, exist_ok=True)
     env: dict[str, str] = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
@@ -24,12 +33,7 @@ def test_a_writable_source_tree_keeps_numbas_own_choice(
 def test_a_read_only_install_caches_in_the_users_cache_folder(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # A plain file where __pycache__ would go: no one, root included, can create the folder there.
-    blocked = tmp_path / "site-packages"
-    for d in numba_cache._SOURCE_DIRS:
-        (blocked / d).mkdir(parents=True, exist_ok=True)
-        (blocked / d / "__pycache__").write_text("not a folder")
-    monkeypatch.setattr(numba_cache, "_source_dir", lambda name: blocked / name)
+    _read_only_sources(tmp_path, monkeypatch)
     env = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
     chosen = numba_cache.choose_cache_dir(env)
     assert chosen == tmp_path / "xdg" / "hybridlab" / "numba"
@@ -40,12 +44,8 @@ def test_a_read_only_install_caches_in_the_users_cache_folder(
 def test_with_no_writable_home_either_it_falls_back_to_the_temporary_folder(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    blocked = tmp_path / "site-packages"
-    for d in numba_cache._SOURCE_DIRS:
-        (blocked / d).mkdir(parents=True, exist_ok=True)
-        (blocked / d / "__pycache__").write_text("not a folder")
+    _read_only_sources(tmp_path, monkeypatch)
     (tmp_path / "home").write_text("a file, so nothing can be made under it")
-    monkeypatch.setattr(numba_cache, "_source_dir", lambda name: blocked / name)
     monkeypatch.setattr(numba_cache.tempfile, "gettempdir", lambda: str(tmp_path / "tmp"))
     env = {"XDG_CACHE_HOME": str(tmp_path / "home" / "cache")}
     chosen = numba_cache.choose_cache_dir(env)
