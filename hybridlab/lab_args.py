@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import json
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 from hybridlab.errors import ConfigError
+from hybridlab.jsonfile import read_json
 from hybridlab.nodes.fmu_mapping import FmuMapping
 from hybridlab.nodes.lab import ACTUATORS, COMPENSATORS, Lab
 
@@ -63,16 +62,7 @@ def lab_from_args(args: argparse.Namespace) -> Lab:
     """The Lab of `--lab FILE` (or none), with every flag given applied to its default channel."""
     lab = Lab()
     if getattr(args, "lab", None) is not None:
-        path: Path = args.lab
-        try:
-            data: Any = json.loads(path.read_text())
-        except OSError as e:
-            raise ConfigError(f"--lab {path}: {e.strerror}") from None
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"--lab {path}: not valid JSON ({e.msg} at line {e.lineno})") from None
-        except UnicodeDecodeError:
-            raise ConfigError(f"--lab {path}: not UTF-8 text (expected JSON)") from None
-        lab = Lab.from_dict(data)
+        lab = Lab.from_dict(read_json(args.lab, "--lab"))
     fmu_file = getattr(args, "actuator_fmu", None)
     fmu = FmuMapping.load(fmu_file, "--actuator-fmu") if fmu_file is not None else None
     if fmu is not None and args.actuator not in (None, "fmu"):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing
 import os
 import signal
@@ -17,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hybridlab.errors import AbortError, ConfigError
+from hybridlab.jsonfile import read_json
 from hybridlab.nodes.config import RunConfig, new_run_id
 
 if TYPE_CHECKING:
@@ -232,14 +232,7 @@ def structure_from_args(args: argparse.Namespace) -> object:
         return None
     if path is None:
         return LinearStructure()
-    try:
-        data = json.loads(Path(path).read_text())
-    except OSError as e:
-        raise ConfigError(f"--structure {path}: {e.strerror}") from None
-    except json.JSONDecodeError as e:
-        raise ConfigError(f"--structure {path}: not valid JSON ({e.msg} at line {e.lineno})") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"--structure {path}: not UTF-8 text (expected JSON)") from None
+    data = read_json(path, "--structure")
     return RunConfig.from_dict({"run_id": "x", "system": "linear", "structure": data}).structure
 
 

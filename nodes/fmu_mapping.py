@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from hybridlab.errors import ConfigError
+from hybridlab.jsonfile import read_json
 
 Kind = Literal["specimen", "actuator"]
 CHANNELS = ("x", "y", "delta")
@@ -175,13 +176,7 @@ class FmuMapping:
     @staticmethod
     def load(path: Path, where: str) -> FmuMapping:
         """A mapping file (JSON); its `fmu` path is relative to the file's folder."""
-        try:
-            data = json.loads(Path(path).read_text())
-        except OSError as e:
-            raise ConfigError(f"{where} {path}: {e.strerror}") from None
-        except json.JSONDecodeError as e:
-            raise ConfigError(f"{where} {path}: not valid JSON ({e.msg} at line {e.lineno})") from None
-        return FmuMapping.from_dict(data, where, base=Path(path).resolve().parent)
+        return FmuMapping.from_dict(read_json(path, where), where, base=Path(path).resolve().parent)
 
     def interface_problems(self, kind: Kind, joints: tuple[str, ...], where: str) -> list[str]:
         """What the mapping gets wrong about the role's interface (no FMU needed): unknown interface

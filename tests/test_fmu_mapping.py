@@ -59,6 +59,17 @@ def test_a_mapping_file_takes_its_fmu_path_from_its_folder(tmp_path: Path) -> No
     assert Path(m.fmu) == (tmp_path / "sub" / "x.fmu").resolve()
 
 
+def test_an_unreadable_mapping_file_is_one_config_error_naming_it(tmp_path: Path) -> None:
+    latin = tmp_path / "latin.json"
+    latin.write_bytes(b'{"fmu": "sp\xe9cimen.fmu"}')
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"fmu": ')
+    for path, why in ((latin, "not UTF-8"), (broken, "not valid JSON"), (tmp_path / "none.json", "No such")):
+        with pytest.raises(ConfigError, match=why) as info:
+            FmuMapping.load(path, "--specimen")
+        assert str(info.value).startswith(f"--specimen {path}: ")
+
+
 def test_the_shape_and_the_interface_are_checked_without_the_fmu() -> None:
     bad = specimen(
         Path("nowhere.fmu"),
