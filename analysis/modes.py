@@ -13,9 +13,9 @@ import numpy as np
 from scipy.signal import find_peaks
 
 from hybridlab.analysis.monolithic import STATE_COORDINATES, SolverOptions, simulate
-from hybridlab.analysis.systems import System, load_system
 from hybridlab.errors import RunError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.systems import System, load_system
 
 
 @dataclass(frozen=True)

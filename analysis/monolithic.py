@@ -12,9 +12,9 @@ from typing import Any, Literal
 import numpy as np
 
 from hybridlab.analysis.instability import GrowthWindow, InstabilityReport, monitor, monitor_states
-from hybridlab.analysis.systems import Side, System, load_system
 from hybridlab.errors import ConfigError, RunError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.systems import Side, System, load_system
 
 # The reference system's coordinates in the order of Appendix B, Eq. (B.1).
 STATE_COORDINATES = ("R", "phi", "theta", "gamma", "u1", "u2", "u3", "u4", "u5", "u6", "u7", "u8")

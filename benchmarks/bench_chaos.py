@@ -4,7 +4,7 @@
         [--duration 1000]
 
 For each Omega and rtol (atol = rtol / 100) it prints the amplification G = max d(t) / d(0) of a 1e-9
-change of phi(0) (hybridlab.analysis.chaos) measured two ways, and each way's wall time:
+change of phi(0) (hybridlab.studies.chaos) measured two ways, and each way's wall time:
 
 * paired: `chaos.reference_with_twin`, RS and its twin in one ODE (one step sequence), what the sweep does;
 * apart: RS and its twin each solved by `simulate` with its own step sequence, as the sweep did before.
@@ -19,10 +19,10 @@ import argparse
 import sys
 import time
 
-from hybridlab.analysis.chaos import PERTURBED_COORDINATE, reference_with_twin, separation_measures
 from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.errors import HybridlabError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.studies.chaos import PERTURBED_COORDINATE, reference_with_twin, separation_measures
 
 
 def measure(omega: float, rtol: float, duration: float) -> str:

@@ -41,11 +41,11 @@ def main() -> None:
 
 def measure(system: str, duration: float) -> int:
     """Measure and print one system's figures; its number of steps."""
-    from hybridlab.nodes.config import RunConfig
-    from hybridlab.nodes.inprocess import run_inprocess
-    from hybridlab.nodes.launcher import launch
-    from hybridlab.nodes.shell import DEFAULT_SLICE_US, NODE_SLICE_ENV
-    from hybridlab.run_command import file_step_times
+    from hybridlab.cli.run_command import file_step_times
+    from hybridlab.config.run import RunConfig
+    from hybridlab.nodes.runtime.inprocess import run_inprocess
+    from hybridlab.nodes.runtime.launcher import launch
+    from hybridlab.nodes.runtime.shell import DEFAULT_SLICE_US, NODE_SLICE_ENV
 
     cfg = RunConfig(run_id=f"bench-{os.getpid()}-{system}", system=system, duration=duration)
     with tempfile.TemporaryDirectory() as tmp:
@@ -87,14 +87,14 @@ def fmu_step_costs(steps: int) -> list[str]:
 
     import numpy as np
 
+    from hybridlab.config.fmu_mapping import FmuMapping
+    from hybridlab.config.lab import ChannelLab, Lab
+    from hybridlab.config.run import RunConfig
     from hybridlab.mechanics.linear import LinearStructure
-    from hybridlab.nodes import inputs as poly
-    from hybridlab.nodes.base import initial_interface
-    from hybridlab.nodes.config import RunConfig
-    from hybridlab.nodes.fmu import resolve_run
-    from hybridlab.nodes.fmu_mapping import FmuMapping
-    from hybridlab.nodes.inprocess import make_node
-    from hybridlab.nodes.lab import ChannelLab, Lab
+    from hybridlab.nodes.roles import inputs as poly
+    from hybridlab.nodes.roles.base import initial_interface
+    from hybridlab.nodes.roles.fmu import resolve_run
+    from hybridlab.nodes.runtime.inprocess import make_node
 
     root = Path(__file__).resolve().parents[1]
     poly.warm_up()  # every specialisation of the interface polynomials compiled before timing

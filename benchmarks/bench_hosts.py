@@ -220,8 +220,8 @@ class Processes:
 def measure(net: Net, topology: str, delay_ms: float, netem: bool, duration: float, tmp: Path) -> float:
     """Steps/s of one HS1 run (no recorder) over `topology` with `delay_ms` on every link (by netem,
     else by the delay line; netem=True with delay_ms = 0: the links as they are)."""
+    from hybridlab.config.run import RunConfig
     from hybridlab.interface.transport import low_latency_runtime_env
-    from hybridlab.nodes.config import RunConfig
 
     run_id = f"hosts-{topology}-{str(delay_ms).replace('.', 'p')}-{'n' if netem else 'r'}-{os.getpid()}"
     config = RunConfig(run_id=run_id, system="HS1", duration=duration, step_deadline=5.0)

@@ -29,11 +29,11 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
+from hybridlab.config.run import RunConfig
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as m
 from hybridlab.interface.transport import declare_publisher, free_tcp_endpoint, wait_matching, zenoh_config
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import launch
+from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.recorder import record
 

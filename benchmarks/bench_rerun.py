@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_rerun.py                       # records the run once, then times
     .venv/bin/python benchmarks/bench_rerun.py --mcap runs/<id>/run.mcap --repeat 5
 
-The recording is made once by a real distributed run (`hybridlab.nodes.launcher.launch`, the recorder
+The recording is made once by a real distributed run (`hybridlab.nodes.runtime.launcher.launch`, the recorder
 attached), unless --mcap names an existing one. Then, `--repeat` times, `save_rrd` builds the .rrd in
 this process (median and best reported), one pass split into its phases: reading and decoding the MCAP
 (`read_run`), the view's computations (`load_view`: trajectory, observables, RS reference solve, norms,
@@ -28,10 +28,10 @@ import tempfile
 import time
 from pathlib import Path
 
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import launch
+from hybridlab.config.run import RunConfig
+from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.reader import read_run
-from hybridlab.recorder.rerun_view import DEFAULT_SCALE, load_view, save_rrd
+from hybridlab.view.rerun_view import DEFAULT_SCALE, load_view, save_rrd
 
 TARGET = 5.0  # s
 
@@ -47,7 +47,7 @@ def record_run(tmp: Path, duration: float, dt: float) -> Path:
 
 def live_cost(tmp: Path, duration: float, dt: float, repeat: int) -> int:
     """Lockstep rate with and without the live view, alternating, in one sitting."""
-    from hybridlab.recorder.rerun_live import LiveView
+    from hybridlab.view.rerun_live import LiveView
 
     rates: dict[str, list[float]] = {"without": [], "with": []}
     for i in range(repeat):

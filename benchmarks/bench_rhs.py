@@ -14,8 +14,8 @@ import time
 import numpy as np
 from numba import njit
 
-from hybridlab.analysis.systems import load_system
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.systems import load_system
 
 
 def per_call(system: str, calls: int) -> float:

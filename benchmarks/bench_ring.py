@@ -26,7 +26,7 @@ from hybridlab.interface.transport import (
     unix_endpoint,
     zenoh_config,
 )
-from hybridlab.nodes.shell import NODE_SLICE_ENV, request_slice
+from hybridlab.nodes.runtime.shell import NODE_SLICE_ENV, request_slice
 
 MODES = ("block", "spin", "callback")
 
@@ -42,7 +42,8 @@ def ring_rate(
     """Steps/s of a 3-process ring, one 100-byte message per hop, `work_us` of busy work per hop;
     `mode` one of MODES (default: "spin" if `spin` else "block"); "callback" pins the ring to one CPU;
     `link` "tcp" (loopback) or "unix" (Unix sockets); `slice_us` the scheduler slice every ring process
-    asks for, as the emulator's nodes do (`hybridlab.nodes.shell.NODE_SLICE_ENV`; "off": the kernel's)."""
+    asks for, as the emulator's nodes do (`hybridlab.nodes.runtime.shell.NODE_SLICE_ENV`;
+    "off": the kernel's)."""
     mode = mode or ("spin" if spin else "block")
     with tempfile.TemporaryDirectory(prefix="ring-") as sockets:
         if link == "unix":

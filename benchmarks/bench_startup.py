@@ -22,8 +22,8 @@ import json, sys, time
 began = time.monotonic()
 import tempfile
 from pathlib import Path
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import launch
+from hybridlab.config.run import RunConfig
+from hybridlab.nodes.runtime.launcher import launch
 
 system, duration = sys.argv[1], float(sys.argv[2])
 imported = time.monotonic()

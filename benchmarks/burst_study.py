@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridlab.analysis.figures import burst_figure, save_figure
 from hybridlab.analysis.instability import compare_with_reference, monitor
 from hybridlab.analysis.monolithic import SolverOptions, observed_solution, resolve_growth, simulate
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.studies.figures import burst_figure, save_figure
 
 OMEGA, T_END, T_SLICE = 1.75, 530.0, 526.0
 

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import rerun as rr
 
-from hybridlab.recorder.rerun_view import viewer_executable
+from hybridlab.view.rerun_view import viewer_executable
 
 SETTLE = 6.0  # s the viewer gets to load and lay out the recording before the first screenshot
 ATTEMPTS = 4  # a software rasterizer on a busy machine can miss the viewer's 15 s deadline

@@ -31,8 +31,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1_000_000)
     args = ap.parse_args()
-    from hybridlab.nodes.config import RunConfig
-    from hybridlab.nodes.launcher import launch
+    from hybridlab.config.run import RunConfig
+    from hybridlab.nodes.runtime.launcher import launch
 
     dt = 1e-3
     cfg = RunConfig(

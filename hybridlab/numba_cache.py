@@ -17,8 +17,9 @@ from collections.abc import MutableMapping
 from pathlib import Path
 
 CACHE_ENV = "NUMBA_CACHE_DIR"
-#: the package folder whose `__pycache__` numba writes first: the generated equations, the bulk of it
-_SOURCE_DIRS = ("mechanics/generated", "mechanics", "nodes", "analysis")
+#: the folders whose modules hold numba kernels, the generated equations (the bulk of it) first; numba
+#: writes each one's compiled code into the folder's `__pycache__`
+KERNEL_DIRS = ("mechanics/generated", "mechanics", "solver", "analysis", "nodes/roles", "studies")
 
 
 def package_root() -> Path:
@@ -54,7 +55,7 @@ def choose_cache_dir(env: MutableMapping[str, str] = os.environ) -> Path | None:
     returns the folder set (None: numba's own choice stands)."""
     if env.get(CACHE_ENV):
         return None
-    sources = [source_dir(d) for d in _SOURCE_DIRS if source_dir(d).is_dir()]
+    sources = [source_dir(d) for d in KERNEL_DIRS if source_dir(d).is_dir()]
     if sources and all(writable(d / "__pycache__") for d in sources):
         return None
     for folder in (user_cache_dir(env), Path(tempfile.gettempdir()) / f"hybridlab-numba-{os.getuid()}"):

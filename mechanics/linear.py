@@ -202,7 +202,7 @@ class LinearEquations:
 
 @dataclass(frozen=True)
 class LinearSystem:
-    """The System-like handle of a linear structure (as `hybridlab.analysis.systems.System` is for the
+    """The System-like handle of a linear structure (as `hybridlab.mechanics.systems.System` is for the
     crane): its split, layout, parameter vector and consistent initial state, and its node models."""
 
     structure: LinearStructure
@@ -238,7 +238,7 @@ class LinearSystem:
     def parameter_vector(self, params: CraneParameters, *, A: float | None = None) -> np.ndarray:
         """p in the order of PARAMETERS: the structure, then the actuator of `params` (Table A.4) and
         the constraint rate of a driven port (paper-notes N9). `A` overrides the excitation amplitude."""
-        from hybridlab.analysis.systems import CONSTRAINT_RATE
+        from hybridlab.mechanics.systems import CONSTRAINT_RATE
 
         s = self.structure
         pad = (0.0,) * (2 - s.n)

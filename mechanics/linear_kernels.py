@@ -1,5 +1,5 @@
 """The linear structure's node equations (paper-notes N15), in numba, with the interface of the
-crane's generated node modules (`mechanics/generated/node_*`), so `hybridlab.nodes.substructure` runs
+crane's generated node modules (`mechanics/generated/node_*`), so `hybridlab.nodes.roles.substructure` runs
 them unchanged.
 
 p is the parameter vector of `hybridlab.mechanics.linear.PARAMETERS` (read by position below).

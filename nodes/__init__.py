@@ -1,1 +1,2 @@
-"""Lab-role processes (computational, actuator/controller, physical, coordinator). Not built yet."""
+"""The lab: its roles as pure step functions (`roles`) and the process runtime that puts each on the
+wire and keeps them in lockstep (`runtime`)."""

@@ -106,7 +106,7 @@ class Recording:
 
     def config(self) -> Any:
         """The run's RunConfig, from the recording alone. ConfigError if missing or invalid."""
-        from hybridlab.nodes.config import RunConfig
+        from hybridlab.config.run import RunConfig
 
         try:
             return RunConfig.from_dict(json.loads(self.config_json()))

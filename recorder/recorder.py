@@ -37,10 +37,10 @@ from pathlib import Path
 
 import zenoh
 
+from hybridlab.config.fmu_mapping import fmu_metadata
 from hybridlab.errors import CodecError, ConfigError, RunError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
-from hybridlab.nodes.fmu_mapping import fmu_metadata
 from hybridlab.recorder.mcap_writer import CHUNK_SIZE, RunWriter, log_time_of
 
 ROLE = "recorder"
@@ -94,8 +94,8 @@ def parse_config_json(config_json: str | None, run_id: str) -> tuple[str, int | 
     """
     if config_json is None:
         return "", None, ()
-    from hybridlab.nodes.config import RunConfig
-    from hybridlab.nodes.plan import plan_of
+    from hybridlab.config.plan import plan_of
+    from hybridlab.config.run import RunConfig
 
     try:
         data = json.loads(config_json)

@@ -7,9 +7,10 @@ one role against the recorded messages of the others.
     publish(rec, conf, speed=None) -> PublishStats        (hybridlab replay FILE --publish [--speed X])
     substitute(rec, role) -> SubstituteReport             (hybridlab replay FILE --substitute ROLE)
 
-`substitute` is in-process (no zenoh): the node is built with `hybridlab.nodes.inprocess.make_node` and
+`substitute` is in-process (no zenoh): the node is built with
+`hybridlab.nodes.runtime.inprocess.make_node` and
 stepped by `lockstep_against`, the one function that mirrors the shell's lockstep protocol
-(`hybridlab.nodes.shell._lockstep`); a change of the node API is made there.
+(`hybridlab.nodes.runtime.shell._lockstep`); a change of the node API is made there.
 """
 
 from __future__ import annotations
@@ -22,11 +23,11 @@ from typing import Any
 import numpy as np
 import zenoh
 
+from hybridlab.analysis.trajectory import Trajectory
 from hybridlab.errors import ConfigError, RunError
 from hybridlab.interface import keys
 from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher, is_matching
-from hybridlab.nodes.trajectory import Trajectory
 from hybridlab.recorder.reader import RecordedMessage, Recording
 
 PUBLISH_LINGER = 0.5  # s the session stays open after the last put, so the tx queues drain
@@ -111,7 +112,7 @@ def step_signals(
 @dataclass(frozen=True)
 class RecordedTrajectory(Trajectory):
     """A Trajectory read from a recording (with its per-step command and achieved poses, `signals`), for
-    `hybridlab.run_command.summary`.
+    `hybridlab.cli.run_command.summary`.
 
     A partial recording (a run aborted by an interlock or a dead node, a salvaged file) gives the
     states from step 0 up to `steps`, the last step whose state sample every role recorded; `missing`
@@ -163,7 +164,7 @@ def trajectory_from_recording(rec: Recording) -> RecordedTrajectory:
     overruns the most any node reported. ConfigError naming the file if the configuration is missing
     or a role has not even its step-0 state sample (then there is nothing to analyse).
     """
-    from hybridlab.nodes.plan import plan_of
+    from hybridlab.config.plan import plan_of
 
     config = rec.config()
     every = config.state_every
@@ -301,7 +302,7 @@ Rows = dict[Any, np.ndarray]
 def lockstep_against(
     node: Any, steps: int, recorded: Callable[[Any, int], np.ndarray]
 ) -> Iterator[tuple[int, Rows, bool]]:
-    """Step `node` through a run like `hybridlab.nodes.shell._lockstep`, its inputs from a recording.
+    """Step `node` through a run like `hybridlab.nodes.runtime.shell._lockstep`, its inputs from a recording.
 
     `recorded(signal, k)` is the recorded row array of input `signal` at step k. Yields (k, rows, last)
     for each stage's outputs at step k as the shell publishes them; `last` is True after the final stage
@@ -405,8 +406,8 @@ def substitute(rec: Recording, role: str) -> SubstituteReport:
     where the recorded run was aborted by this role, the re-run must fail at the same step for the same
     reason. ConfigError for an unknown role, or a recording without the step-0 inputs of the role.
     """
-    from hybridlab.nodes.inprocess import make_node
-    from hybridlab.nodes.plan import plan_of
+    from hybridlab.config.plan import plan_of
+    from hybridlab.nodes.runtime.inprocess import make_node
 
     config = rec.config()
     roles = plan_of(config.system).roles
@@ -482,7 +483,7 @@ def substitute(rec: Recording, role: str) -> SubstituteReport:
 
 
 def recorded_summary(rec: Recording) -> tuple[Any, Any]:
-    """(config, trajectory) of a recording, for `hybridlab.run_command.summary(config, trajectory)`."""
+    """(config, trajectory) of a recording, for `hybridlab.cli.run_command.summary(config, trajectory)`."""
     return rec.config(), trajectory_from_recording(rec)
 
 

@@ -1,4 +1,4 @@
-"""The chaos test of the sweep (hybridlab.analysis.chaos): RS and its perturbed twin solved as one ODE."""
+"""The chaos test of the sweep (hybridlab.studies.chaos): RS and its perturbed twin solved as one ODE."""
 
 from __future__ import annotations
 
@@ -8,17 +8,17 @@ import math
 import numpy as np
 import pytest
 
-from hybridlab.analysis.chaos import (
+from hybridlab.analysis.monolithic import SolverOptions, simulate
+from hybridlab.errors import ConfigError
+from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.systems import load_system
+from hybridlab.studies.chaos import (
     PERTURBED_COORDINATE,
     classify,
     reference_with_twin,
     rhs_pair,
     separation_measures,
 )
-from hybridlab.analysis.monolithic import SolverOptions, simulate
-from hybridlab.analysis.systems import load_system
-from hybridlab.errors import ConfigError
-from hybridlab.mechanics.parameters import CraneParameters
 
 
 def _params(omega: float) -> CraneParameters:

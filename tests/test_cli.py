@@ -253,7 +253,7 @@ def test_a_run_started_by_hand_in_peer_mode_runs_and_is_recorded(by_hand: _Proce
     with --with-recorder, and `hybridlab record --run-id ID --out FILE --config ...`, each in its own
     terminal, no endpoints given; then `replay FILE --publish` into a second `record --all-keys` (and,
     with nobody recording, a replay that says so and exits 3)."""
-    from hybridlab.nodes.config import RunConfig
+    from hybridlab.config.run import RunConfig
     from hybridlab.recorder.reader import read_run
 
     config = RunConfig(run_id=f"byhand-{os.getpid()}", system="HS1", duration=0.05)

@@ -57,18 +57,18 @@ def dry(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Path:
     """Every command stops where it would start processes, sessions or long computations."""
     import zenoh
 
-    import hybridlab.analysis.delay_study as delay_study
-    import hybridlab.commands as commands
+    import hybridlab.cli.commands as commands
+    import hybridlab.cli.sweep_command as sweep_command
     import hybridlab.mechanics.derive as derive
-    import hybridlab.nodes.coordinator as coordinator
-    import hybridlab.nodes.launcher as launcher
-    import hybridlab.nodes.shell as shell
-    import hybridlab.nodes.warmup as warmup
+    import hybridlab.nodes.runtime.coordinator as coordinator
+    import hybridlab.nodes.runtime.launcher as launcher
+    import hybridlab.nodes.runtime.shell as shell
+    import hybridlab.nodes.runtime.warmup as warmup
     import hybridlab.recorder.recorder as recorder
     import hybridlab.recorder.replay as replay
-    import hybridlab.recorder.rerun_live as rerun_live
-    import hybridlab.recorder.rerun_view as rerun_view
-    import hybridlab.sweep_command as sweep_command
+    import hybridlab.studies.delay_study as delay_study
+    import hybridlab.view.rerun_live as rerun_live
+    import hybridlab.view.rerun_view as rerun_view
 
     for module, name in (
         (launcher, "launch"), (shell, "run_node"), (coordinator, "run_coordinator"), (zenoh, "open"),

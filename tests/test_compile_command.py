@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from hybridlab.cli import main
-from hybridlab.nodes import warmup
-from hybridlab.nodes.config import RunConfig
+from hybridlab.config.run import RunConfig
+from hybridlab.nodes.runtime import warmup
 
 
 def test_compile_for_a_config_stamps_it_and_reports_both_parts(

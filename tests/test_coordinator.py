@@ -1,4 +1,5 @@
-"""The coordinator's abort reporting (`nodes/coordinator.py`, with the shell's naming of a failed step):
+"""The coordinator's abort reporting (`nodes/runtime/coordinator.py`, with the shell's naming of a
+failed step):
 one role named once, at the step it could not compute, on a real distributed run."""
 
 from __future__ import annotations
@@ -10,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import AbortError, RunError
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.lab import ChannelLab, Lab
-from hybridlab.nodes.launcher import launch
+from hybridlab.nodes.runtime.inprocess import run_inprocess
+from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import trajectory_from_recording
 

@@ -109,7 +109,7 @@ def test_tracking_indicator_sign_and_area_do_not_depend_on_the_pose() -> None:
 
 
 def test_the_viewer_uses_the_one_tracking_indicator() -> None:
-    from hybridlab.recorder import rerun_view
+    from hybridlab.view import rerun_view
 
     assert rerun_view.tracking_indicator is cr.tracking_indicator
 

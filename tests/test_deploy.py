@@ -21,6 +21,8 @@ import pytest
 import yaml
 
 from hybridlab.cli import build_parser
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
 from hybridlab.interface.transport import (
     PASSWORD_ENV,
     PASSWORD_FILE_ENV,
@@ -28,8 +30,6 @@ from hybridlab.interface.transport import (
     free_tcp_endpoint,
     zenoh_config,
 )
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.plan import plan_of
 
 REPO = Path(__file__).resolve().parents[1]
 COMPOSE = REPO / "docker-compose.yml"

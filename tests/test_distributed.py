@@ -16,10 +16,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.launcher import launch
+from hybridlab.nodes.runtime.inprocess import run_inprocess
+from hybridlab.nodes.runtime.launcher import launch
 
 
 @pytest.mark.parametrize("system", ["HS1", "RS", "HS3"])

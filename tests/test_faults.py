@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 import zenoh
 
+from hybridlab.config.run import RunConfig
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher, zenoh_config
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.launcher import launch
+from hybridlab.nodes.runtime.inprocess import run_inprocess
+from hybridlab.nodes.runtime.launcher import launch
 
 
 @pytest.mark.parametrize("fault", ["repeated", "garbage"])
@@ -101,8 +101,8 @@ def test_two_runs_at_once_never_see_each_other(tmp_path: Path) -> None:
 
 
 def test_a_lab_interlock_stops_the_run_with_its_reason_recorded(tmp_path: Path) -> None:
+    from hybridlab.config.run import Limits
     from hybridlab.errors import AbortError
-    from hybridlab.nodes.config import Limits
     from hybridlab.recorder.reader import read_run
 
     cfg = RunConfig(run_id=f"limit-{os.getpid()}", system="HS1", duration=5.0, limits=Limits(stroke_m=0.002))
@@ -122,8 +122,8 @@ def test_a_lab_interlock_stops_the_run_with_its_reason_recorded(tmp_path: Path) 
     [({"force_N": 5.0}, "interlock: load cell base.F_x"), ({"kinetic_energy_J": 1e-3}, "kinetic energy")],
 )
 def test_load_cell_and_divergence_interlocks(limits: dict[str, float], needle: str) -> None:
+    from hybridlab.config.run import Limits
     from hybridlab.errors import RunError
-    from hybridlab.nodes.config import Limits
 
     cfg = RunConfig(run_id="lim", system="HS1", duration=1.0, limits=Limits(**limits))
     with pytest.raises(RunError, match=needle):

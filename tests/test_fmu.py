@@ -1,4 +1,4 @@
-"""One FMU stepped by hybridlab (nodes/fmu.py): the example FMUs of fmus/ against the physics they state
+"""One FMU stepped by hybridlab (nodes/roles/fmu.py): the example FMUs of fmus/ against the physics they state
 (the specimen's load cell, the built-in servo-hydraulic kernel bit for bit), and a doStep that fails or
 returns non-finite values ending the step with a RunError naming the FMU."""
 
@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hybridlab.config.fmu_mapping import FmuMapping
 from hybridlab.errors import RunError
 from hybridlab.mechanics import servo_hydraulic as servo
-from hybridlab.nodes.fmu import FmuUnit
-from hybridlab.nodes.fmu_mapping import FmuMapping
+from hybridlab.nodes.roles.fmu import FmuUnit
 
 REPO = Path(__file__).resolve().parents[1]
 

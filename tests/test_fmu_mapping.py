@@ -1,5 +1,5 @@
-"""The FMU mapping of a role (nodes/fmu_mapping.py) and its check against a real FMU's
-modelDescription (nodes/fmu.py: inspect, resolve_run): every problem listed at once, each naming the
+"""The FMU mapping of a role (config/fmu_mapping.py) and its check against a real FMU's
+modelDescription (nodes/roles/fmu.py: inspect, resolve_run): every problem listed at once, each naming the
 FMU; the faulty FMUs (another platform, model exchange only) refused before a run starts, exit 2."""
 
 from __future__ import annotations
@@ -11,11 +11,11 @@ from typing import Any
 import pytest
 
 from hybridlab.cli import main
+from hybridlab.config.fmu_mapping import FmuMapping, Port, fmu_metadata
+from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.fmu import resolve_run
-from hybridlab.nodes.fmu_mapping import FmuMapping, Port, fmu_metadata
-from hybridlab.nodes.lab import ChannelLab, Lab
+from hybridlab.nodes.roles.fmu import resolve_run
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -175,7 +175,7 @@ def test_the_actuator_units_follow_the_channel(fmu_dir: Path) -> None:
 def test_a_node_refuses_an_fmu_that_is_not_the_one_the_run_was_configured_with(fmu_dir: Path) -> None:
     from dataclasses import replace
 
-    from hybridlab.nodes.inprocess import make_node
+    from hybridlab.nodes.runtime.inprocess import make_node
 
     cfg = resolve_run(linear(specimen(fmu_dir / "linear_specimen.fmu")))
     assert cfg.specimen is not None and cfg.specimen.model is not None

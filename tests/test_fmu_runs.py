@@ -16,14 +16,14 @@ import pytest
 
 from hybridlab.analysis import linear_hybrid as lh
 from hybridlab.cli import main
+from hybridlab.config.fmu_mapping import FmuMapping
+from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.config.run import RunConfig
 from hybridlab.interface import keys
 from hybridlab.mechanics.linear import LinearStructure
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.fmu import resolve_run
-from hybridlab.nodes.fmu_mapping import FmuMapping
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.lab import ChannelLab, Lab
-from hybridlab.nodes.launcher import launch
+from hybridlab.nodes.roles.fmu import resolve_run
+from hybridlab.nodes.runtime.inprocess import run_inprocess
+from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import substitute
 

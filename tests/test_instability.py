@@ -149,8 +149,8 @@ def test_resolve_growth_follows_the_burst_the_free_solve_hides(to_530: dict) -> 
 
 
 def test_sweep_columns_and_report_lines_of_stored_windows() -> None:
-    from hybridlab.analysis.report import _growth_lines
-    from hybridlab.analysis.sweep import RunSettings, growth_columns
+    from hybridlab.studies.report import _growth_lines
+    from hybridlab.studies.sweep import RunSettings, growth_columns
 
     w = GrowthWindow(
         start=1.0, end=2.0, peak_time=1.5, growth_rate=67.0, frequency=7830.0, growth_integral=27.9

@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hybridlab.analysis.systems import load_system
 from hybridlab.mechanics.generated import body_support_cabin_boom as rs_body
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.systems import load_system
 
 
 def rot_z(a: float) -> np.ndarray:

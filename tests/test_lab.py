@@ -17,15 +17,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hybridlab.config.lab import Adc, ChannelLab, Lab
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError, RunError
 from hybridlab.mechanics import actuator as pi_smd
 from hybridlab.mechanics import servo_hydraulic as servo
-from hybridlab.nodes.actuator import ActuatorNode
-from hybridlab.nodes.compensation import AdaptiveTimeSeries
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.lab import Adc, ChannelLab, Lab
-from hybridlab.nodes.sensors import Butterworth2, read
+from hybridlab.nodes.roles.actuator import ActuatorNode
+from hybridlab.nodes.roles.compensation import AdaptiveTimeSeries
+from hybridlab.nodes.roles.sensors import Butterworth2, read
+from hybridlab.nodes.runtime.inprocess import run_inprocess
 
 AMP, OMEGA, DT = 1e-3, 2.0, 1e-3
 
@@ -178,7 +178,7 @@ def test_load_cells_read_through_their_adc_on_the_physical_node() -> None:
     step = Adc(range=1e5, bits=16).step
     lab = Lab(default=ChannelLab(force_adc=Adc(range=1e5, bits=16)))
     cfg = RunConfig(run_id="cells", system="HS1", duration=0.02, lab=lab)
-    from hybridlab.nodes.substructure import SubstructureNode
+    from hybridlab.nodes.roles.substructure import SubstructureNode
 
     node = SubstructureNode(cfg, "physical")
     out = node.initial({s: np.asarray(node.start[s.joints[0]]["achieved"])[None, :] for s in node.inputs})
@@ -245,7 +245,7 @@ def test_hs1_with_a_pure_delay_needs_the_labs_force_filter() -> None:
 
 def test_a_noisy_distributed_run_is_reproducible_from_its_seed(tmp_path: Path) -> None:
     """Recorded twice with one seed the noisy runs carry identical bytes; another seed differs."""
-    from hybridlab.nodes.launcher import launch
+    from hybridlab.nodes.runtime.launcher import launch
     from hybridlab.recorder.reader import read_run
 
     lab = Lab(default=ChannelLab(displacement_noise=1e-6, force_noise=0.5, force_filter=50.0))
@@ -408,7 +408,7 @@ def test_ats_on_hs1_with_a_delay_follows_the_horiuchi_run() -> None:
 def test_the_ats_drift_flag_sets_the_lab_limit() -> None:
     import argparse
 
-    from hybridlab.lab_args import add_lab_args, lab_from_args
+    from hybridlab.cli.lab_args import add_lab_args, lab_from_args
 
     ap = argparse.ArgumentParser()
     add_lab_args(ap)

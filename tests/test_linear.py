@@ -13,16 +13,16 @@ import numpy as np
 import pytest
 
 from hybridlab.analysis import linear_hybrid as lh
-from hybridlab.analysis.systems import system_of
+from hybridlab.analysis.trajectory import Trajectory
+from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.actuator import transfer_function
 from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import Actuator
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.lab import ChannelLab, Lab
-from hybridlab.nodes.plan import plan_of
-from hybridlab.nodes.trajectory import Trajectory
+from hybridlab.mechanics.systems import system_of
+from hybridlab.nodes.runtime.inprocess import run_inprocess
 
 ACT = Actuator()
 SDOF = LinearStructure(c_C=(4.0,), c_P=0.5, m_P=0.2, Omega=11.0)  # near resonance, an inertial specimen
@@ -298,7 +298,7 @@ def test_the_delay_at_which_the_run_goes_unstable_is_the_predicted_one() -> None
 
 
 def test_distributed_linear_run_equals_the_inprocess_run_bit_for_bit(tmp_path: Path) -> None:
-    from hybridlab.nodes.launcher import launch
+    from hybridlab.nodes.runtime.launcher import launch
 
     cfg = config(CHAIN.with_changes(x0=(0.01, 0.0)), 0.5).with_changes(run_id=f"lin-bits-{os.getpid()}")
     res = launch(cfg, tmp_path)

@@ -11,11 +11,11 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from hybridlab.analysis.monolithic import SolverOptions, simulate
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
-from hybridlab.nodes import inputs as poly
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.plan import plan_of
+from hybridlab.nodes.roles import inputs as poly
+from hybridlab.nodes.runtime.inprocess import run_inprocess
 
 
 def test_hermite_polynomials_match_both_ends() -> None:

@@ -13,7 +13,7 @@ from hybridlab import numba_cache
 def _read_only_sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Source folders whose __pycache__ no one, root included, can create: a plain file stands there."""
     blocked = tmp_path / "site-packages"
-    for d in numba_cache._SOURCE_DIRS:
+    for d in numba_cache.KERNEL_DIRS:
         (blocked / d).mkdir(parents=True, exist_ok=True)
         (blocked / d / "__pycache__").write_text("not a folder")
     monkeypatch.setattr(numba_cache, "source_dir", lambda name: blocked / name)
@@ -23,7 +23,7 @@ def test_a_writable_source_tree_keeps_numbas_own_choice(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr(numba_cache, "source_dir", lambda name: tmp_path / name)
-    for d in numba_cache._SOURCE_DIRS:
+    for d in numba_cache.KERNEL_DIRS:
         (tmp_path / d).mkdir(parents=True, exist_ok=True)
     env: dict[str, str] = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
     assert numba_cache.choose_cache_dir(env) is None

@@ -16,9 +16,9 @@ from hybridlab.analysis.modes import (
     spectrum_peaks,
 )
 from hybridlab.analysis.monolithic import SolverOptions, simulate
-from hybridlab.analysis.systems import load_system
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.systems import load_system
 
 
 def _unforced(p: CraneParameters, *, damped: bool) -> CraneParameters:

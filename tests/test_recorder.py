@@ -25,18 +25,18 @@ import zenoh
 from mcap.reader import make_reader
 
 from hybridlab.cli import main
+from hybridlab.cli.run_command import summary
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError, RunError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as m
 from hybridlab.interface.schema import schema
 from hybridlab.interface.transport import declare_publisher, free_tcp_endpoint, wait_matching, zenoh_config
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import LaunchResult, launch
-from hybridlab.nodes.plan import plan_of
+from hybridlab.nodes.runtime.launcher import LaunchResult, launch
 from hybridlab.recorder.reader import read_run, recover
 from hybridlab.recorder.recorder import RecordStats, record
 from hybridlab.recorder.replay import publish, step_signals, substitute, trajectory_from_recording
-from hybridlab.run_command import summary
 
 
 class _Recorder:
@@ -209,7 +209,7 @@ def _criteria_table(text: str) -> list[str]:
 def test_the_view_shows_the_summarys_tracking_criteria(live: Live, tmp_path: Path) -> None:
     from rerun.chunk import RrdReader
 
-    from hybridlab.recorder.rerun_view import save_rrd
+    from hybridlab.view.rerun_view import save_rrd
 
     save_rrd(live.path, tmp_path / "view.rrd")
     text = ""

@@ -22,10 +22,10 @@ import numpy as np
 import pytest
 
 from hybridlab.cli import main
-from hybridlab.nodes.config import Limits, RunConfig
-from hybridlab.nodes.lab import ChannelLab, Lab
-from hybridlab.nodes.launcher import launch
-from hybridlab.nodes.plan import plan_of
+from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import Limits, RunConfig
+from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import lockstep_digest, substitute, trajectory_from_recording
 

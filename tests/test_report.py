@@ -1,11 +1,11 @@
-"""`analysis/report.py`: the claims checked on every interface of a system (HS3's boom pivot too)."""
+"""`studies/report.py`: the claims checked on every interface of a system (HS3's boom pivot too)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from hybridlab.analysis.report import claims
-from hybridlab.analysis.sweep import EXTRA, NORMS
+from hybridlab.studies.report import claims
+from hybridlab.studies.sweep import EXTRA, NORMS
 
 
 def _rows() -> list[dict[str, Any]]:

@@ -19,17 +19,17 @@ from mcap.writer import Writer
 from rerun.chunk import RrdReader
 
 from hybridlab.analysis.monolithic import simulate
-from hybridlab.analysis.systems import load_system
 from hybridlab.cli import main
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.generated import body_cabin_boom
 from hybridlab.mechanics.parameters import CraneParameters
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import launch
+from hybridlab.mechanics.systems import load_system
+from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import trajectory_from_recording
-from hybridlab.recorder.rerun_geometry import boom_points, crane_geometry
-from hybridlab.recorder.rerun_view import (
+from hybridlab.view.rerun_geometry import boom_points, crane_geometry
+from hybridlab.view.rerun_view import (
     CHANNELS,
     load_view,
     nice_ticks,
@@ -343,8 +343,8 @@ def test_tracking_indicator_is_the_enclosed_area() -> None:
 
 
 def test_default_scale_is_the_one_help_shows() -> None:
-    from hybridlab.recorder.rerun_view import DEFAULT_SCALE
-    from hybridlab.view_command import DEFAULT_SCALE_TEXT
+    from hybridlab.cli.view_command import DEFAULT_SCALE_TEXT
+    from hybridlab.view.rerun_view import DEFAULT_SCALE
 
     assert float(DEFAULT_SCALE_TEXT) == DEFAULT_SCALE
 
@@ -407,7 +407,7 @@ def test_the_camera_frames_the_whole_crane(run: Run) -> None:
     enough that every corner of the box is within 27.5 degrees of the line of sight (half the viewer's
     default vertical field of view, 55 degrees), from above the box's middle; the title names the
     support's scale."""
-    from hybridlab.recorder.rerun_geometry import bounds
+    from hybridlab.view.rerun_geometry import bounds
 
     rrd = read_rrd(run.rrd)
     (eye,) = [c for c in rrd.blueprint.values() if "EyeControls3D:position" in c]

@@ -1,4 +1,4 @@
-"""`hybridlab run`'s summary and exit status (`hybridlab/run_command.py`): a diverged run says so and
+"""`hybridlab run`'s summary and exit status (`cli/run_command.py`): a diverged run says so and
 exits 3, the kinetic-energy guard's default, the monolithic column's label, the footnote on E^HI_x
 against J4, and the linear structure's Omega and settling."""
 
@@ -12,17 +12,17 @@ from pathlib import Path
 import pytest
 
 from hybridlab.cli import build_parser, main
-from hybridlab.mechanics.parameters import CraneParameters
-from hybridlab.nodes.config import Limits, RunConfig
-from hybridlab.nodes.inprocess import run_inprocess
-from hybridlab.nodes.lab import ChannelLab, Lab
-from hybridlab.run_command import (
+from hybridlab.cli.run_command import (
     config_from_args,
     default_max_kinetic_energy,
     divergence,
     kinetic_energy_scale,
     summarise,
 )
+from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.config.run import Limits, RunConfig
+from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.nodes.runtime.inprocess import run_inprocess
 
 
 def _run_args(*argv: str) -> argparse.Namespace:

@@ -274,7 +274,7 @@ def _node_against(
 
 @pytest.fixture
 def run_config(tmp_path: Path) -> Path:
-    from hybridlab.nodes.config import RunConfig
+    from hybridlab.config.run import RunConfig
 
     path = tmp_path / "config.json"
     RunConfig(run_id=f"auth-{os.getpid()}", system="HS1", duration=0.05).save(path)

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import launch
+from hybridlab.cli.run_command import summary
+from hybridlab.config.run import RunConfig
+from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import step_signals
-from hybridlab.run_command import summary
 
 
 def test_gathered_signals_equal_the_recordings_and_need_no_recorder(tmp_path: Path) -> None:

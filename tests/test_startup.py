@@ -12,14 +12,14 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import AbortError
 from hybridlab.interface.transport import free_tcp_endpoint, zenoh_config
-from hybridlab.nodes.base import StepNode
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.coordinator import run_coordinator
-from hybridlab.nodes.inprocess import make_node, run_inprocess
-from hybridlab.nodes.plan import plan_of
-from hybridlab.nodes.shell import run_node
+from hybridlab.nodes.roles.base import StepNode
+from hybridlab.nodes.runtime.coordinator import run_coordinator
+from hybridlab.nodes.runtime.inprocess import make_node, run_inprocess
+from hybridlab.nodes.runtime.shell import run_node
 
 ROLES = plan_of("HS1").roles
 

@@ -12,7 +12,7 @@ import pytest
 
 from hybridlab.analysis.step_times import StepTimes, step_intervals
 from hybridlab.errors import ConfigError
-from hybridlab.nodes.shell import request_slice
+from hybridlab.nodes.runtime.shell import request_slice
 
 
 def test_intervals_pair_only_consecutive_steps_and_skip_the_start() -> None:

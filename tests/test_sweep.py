@@ -18,7 +18,8 @@ from typing import Any
 import psutil
 import pytest
 
-from hybridlab.analysis.sweep import (
+from hybridlab.errors import ConfigError, RunError
+from hybridlab.studies.sweep import (
     RunSettings,
     RunStore,
     SweepConfig,
@@ -30,7 +31,6 @@ from hybridlab.analysis.sweep import (
     run_sweep,
     write_table,
 )
-from hybridlab.errors import ConfigError, RunError
 
 CLI = [sys.executable, "-m", "hybridlab.cli"]
 QUICK = ["sweep", "--quick", "--omega", "0.5,2,3.5,5", "--duration", "20", "--workers", "2"]
@@ -190,7 +190,7 @@ def test_a_sweep_from_older_solvers_is_not_resumed_with_the_new_ones(tmp_path: P
 def test_the_accuracy_check_solves_sampled_omega_again_at_tighter_tolerances(tmp_path: Path) -> None:
     """`--verify 2` re-solves two grid values at rtol / 100 and reports how far the sweep's norms are;
     at a deliberately loose rtol the check sees the difference, at the default it is tiny."""
-    from hybridlab.analysis.verify import sample
+    from hybridlab.studies.verify import sample
 
     assert sample((0.5, 2.0, 3.5, 5.0), 2) == [0.5, 5.0]
     assert sample((0.5, 2.0), 5) == [0.5, 2.0] and sample((1.0,), 0) == []
@@ -214,7 +214,7 @@ def test_the_accuracy_check_solves_sampled_omega_again_at_tighter_tolerances(tmp
 def test_the_accuracy_check_tells_a_hybrid_near_the_pole_from_a_solver_error() -> None:
     """A sample where RS is regular but the hybrid's payload swung to the pole (HS3 at Omega = 5.1 in the
     full sweep: |sin phi| 0.007, a norm 34 % apart) is reported apart, not as the sweep's accuracy."""
-    from hybridlab.analysis.verify import NEAR_POLE, kinds, report_section
+    from hybridlab.studies.verify import NEAR_POLE, kinds, report_section
 
     def row(system: str, omega: float, diff: float, pole: float, chaotic: bool = False) -> dict[str, Any]:
         return {"Omega": omega, "system": system, "worst_norm": "E_s^WS", "worst_relative_difference": diff,
@@ -234,8 +234,8 @@ def test_the_accuracy_check_tells_a_hybrid_near_the_pole_from_a_solver_error() -
 def test_hybrid_runs_at_the_pole_are_listed_and_marked_where_rs_is_regular() -> None:
     """HS3 swings to the pole at Omega = 5.1 while RS is regular: the report lists it, Fig. 9 marks it
     with an x; a run at the pole inside RS's chaotic window is left to the chaos shading."""
-    from hybridlab.analysis.figures import norm_figure
-    from hybridlab.analysis.report import _own_pole_lines
+    from hybridlab.studies.figures import norm_figure
+    from hybridlab.studies.report import _own_pole_lines
 
     def row(system: str, omega: float, pole: float, rs_regime: str, rs_pole: float) -> dict[str, Any]:
         return {"Omega": omega, "system": system, "E_s^WS": 0.5 if pole < 0.05 else 0.01,

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from hybridlab.nodes import warmup
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.lab import ChannelLab, Lab
+from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.config.run import RunConfig
+from hybridlab.nodes.runtime import warmup
 
 
 def test_compile_run_stamps_the_cache_and_the_stamp_follows_the_run_kind(

@@ -1,0 +1,72 @@
+"""The command and achieved pose of every cut joint at every step, gathered from the nodes' own batches.
+
+The benchmark criteria J1-J3 and the tracking indicator (`hybridlab.analysis.criteria`) need the
+per-step interface motion, which the state samples (every dt_out) do not hold. Every node already sends
+each message it puts, batched every 50 steps off the critical path (`hybridlab.nodes.runtime.shell._Log`); the
+coordinator decodes the Command and Achieved messages of those batches into an `InterfaceSignals`, so a
+run's summary has them whether or not it is recorded.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
+from hybridlab.errors import CodecError
+from hybridlab.interface import codec, keys
+from hybridlab.interface import messages as msg
+
+KINDS = ("command", "achieved")
+POSE = 3  # x [m], y [m], delta [rad]: the columns the criteria use
+
+
+class InterfaceSignals:
+    """Per (kind, joint), the pose at steps 0..steps, (steps + 1, 3), NaN where none arrived."""
+
+    def __init__(self, config: RunConfig) -> None:
+        plan = plan_of(config.system)
+        self.kind_of = {
+            keys.signal(config.run_id, s.producer, s.consumer, s.kind): s.kind
+            for s in plan.signals
+            if s.kind in KINDS
+        }
+        joints = sorted({j for s in plan.signals if s.kind in KINDS for j in s.joints})
+        n = config.steps + 1
+        self.rows = {(k, j): np.full((n, POSE), np.nan) for k in KINDS for j in joints}
+        self.seen = {key: np.zeros(n, dtype=bool) for key in self.rows}
+
+    def add_batch(self, batch: msg.Batch) -> None:
+        """Take the Command and Achieved messages of one node's Batch (others are skipped)."""
+        for key, payload in zip(batch.keys, batch.payloads, strict=True):
+            kind = self.kind_of.get(key)
+            if kind is None:
+                continue
+            try:
+                m = codec.decode(kind, payload)
+            except CodecError:
+                continue
+            values = np.asarray(m.values)  # type: ignore[union-attr]
+            for i, joint in enumerate(m.joints):  # type: ignore[union-attr]
+                rows = self.rows.get((kind, joint))
+                if rows is not None and 0 <= m.step < len(rows):  # type: ignore[union-attr]
+                    rows[m.step] = values[i, :POSE]  # type: ignore[union-attr]
+                    self.seen[kind, joint][m.step] = True  # type: ignore[union-attr]
+
+    def complete(self) -> bool:
+        """True once every step of every signal has arrived."""
+        return all(bool(seen.all()) for seen in self.seen.values())
+
+    def joint_signals(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Per cut joint: (command, achieved) (n, 3) at steps 0..n-1, n the steps from 0 that both hold
+        (all of them for a complete run); a joint with neither is left out (`JointSignals`)."""
+        out = {}
+        for (kind, joint), cmd in self.rows.items():
+            if kind != "command":
+                continue
+            ach = self.rows[("achieved", joint)]
+            held = self.seen["command", joint] & self.seen["achieved", joint]
+            n = int(np.argmin(held)) if not held.all() else len(held)
+            if n > 0:
+                out[joint] = (cmd[:n].copy(), ach[:n].copy())
+        return out
