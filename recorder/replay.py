@@ -8,9 +8,8 @@ one role against the recorded messages of the others.
     substitute(rec, role) -> SubstituteReport             (hybridlab replay FILE --substitute ROLE)
 
 `substitute` is in-process (no zenoh): the node is built with
-`hybridlab.nodes.runtime.inprocess.make_node` and
-stepped by `lockstep_against`, the one function that mirrors the shell's lockstep protocol
-(`hybridlab.nodes.runtime.shell._lockstep`); a change of the node API is made there.
+`hybridlab.nodes.runtime.inprocess.make_node` and stepped by `lockstep_against`, the shell's lockstep
+(`hybridlab.nodes.runtime.lockstep`) fed with the recorded messages of the others.
 """
 
 from __future__ import annotations
@@ -24,10 +23,13 @@ import numpy as np
 import zenoh
 
 from hybridlab.analysis.trajectory import Trajectory
-from hybridlab.errors import ConfigError, RunError
+from hybridlab.config.plan import Signal
+from hybridlab.errors import AbortError, ConfigError, RunError
 from hybridlab.interface import keys
 from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher, is_matching
+from hybridlab.nodes.roles.base import Rows, StepNode
+from hybridlab.nodes.runtime.lockstep import lockstep
 from hybridlab.recorder.reader import RecordedMessage, Recording
 
 PUBLISH_LINGER = 0.5  # s the session stays open after the last put, so the tx queues drain
@@ -296,38 +298,29 @@ def publish(
 
 # ---- substitution ----
 
-Rows = dict[Any, np.ndarray]
-
 
 def lockstep_against(
-    node: Any, steps: int, recorded: Callable[[Any, int], np.ndarray]
+    node: StepNode, steps: int, recorded: Callable[[Signal, int], np.ndarray]
 ) -> Iterator[tuple[int, Rows, bool]]:
-    """Step `node` through a run like `hybridlab.nodes.runtime.shell._lockstep`, its inputs from a recording.
+    """Step `node` through `steps` steps of `hybridlab.nodes.runtime.lockstep`, its inputs from a recording.
 
     `recorded(signal, k)` is the recorded row array of input `signal` at step k. Yields (k, rows, last)
-    for each stage's outputs at step k as the shell publishes them; `last` is True after the final stage
-    of step k (when the shell publishes the node's state). Inputs at step k -> k+1: a lagged signal's
-    step-k message, any other signal's step-(k+1) message; initial(...) gets the step-0 messages of
-    the producers staged before the node.
-
-    THE place to adapt to a change of the node API. Nodes with stages (node.stages, stage_inputs(i),
-    initial_stage(i, rows), step_stage(k, i, rows)) step once per stage; others use initial/step.
+    for each stage's outputs at step k as the shell publishes them; `last` is True after the node's final
+    stage of step k (when the shell publishes the node's state, and node.state() is the state at t_k).
     """
-    stages = getattr(node, "stages", None)
-    if stages is None:
-        yield 0, node.initial({s: recorded(s, 0) for s in node.inputs if not s.lagged}), True
-        for k in range(steps):
-            rows = node.step(k, {s: recorded(s, k if s.lagged else k + 1) for s in node.inputs})
-            yield k + 1, rows, True
-        return
-    plan = [(i, node.stage_inputs(i)) for i in stages]
-    for n, (i, ins) in enumerate(plan):
-        rows = node.initial_stage(i, {s: recorded(s, 0) for s in ins if not s.lagged})
-        yield 0, rows, n == len(plan) - 1
-    for k in range(steps):
-        for n, (i, ins) in enumerate(plan):
-            rows = node.step_stage(k, i, {s: recorded(s, k if s.lagged else k + 1) for s in ins})
-            yield k + 1, rows, n == len(plan) - 1
+    out: list[tuple[int, Rows, bool]] = []
+    final = node.stages[-1]
+    schedule = lockstep(node, steps, lambda k, i, rows: out.append((k, rows, i == final)), lambda k: None)
+    inputs = node.inputs
+    needs = next(schedule)
+    while True:
+        try:
+            needs = schedule.send({inputs[n]: recorded(inputs[n], k) for n, k in needs})
+        except StopIteration:
+            yield from out
+            return
+        yield from out
+        out.clear()
 
 
 @dataclass(frozen=True)
@@ -470,8 +463,9 @@ def substitute(rec: Recording, role: str) -> SubstituteReport:
                     differ(state_key, k, _detail(node.state(), states[k]))
     except RunError as e:
         failed = len({k for _, k in produced}) - 1  # the step the re-run failed to complete
-        if abort is None or abort.node != role or abort.reason != str(e):
-            raise RunError(f"substitute {role} failed after step {failed}: {e}") from None
+        reason = e.reason if isinstance(e, AbortError) else str(e)
+        if abort is None or abort.node != role or abort.reason != reason:
+            raise RunError(f"substitute {role} failed after step {failed}: {reason}") from None
         report.abort = f"{role} at step {abort.step}: {abort.reason}"
         steps = report.steps = failed
     for s, got in outputs.items():

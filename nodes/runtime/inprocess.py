@@ -6,16 +6,20 @@ reproduce it bit for bit (a test checks it); also the fast way to study the emul
 
 from __future__ import annotations
 
+import contextlib
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from hybridlab.config.plan import Signal
 from hybridlab.config.run import RunConfig
-from hybridlab.errors import RunError
+from hybridlab.errors import AbortError, RunError
 from hybridlab.nodes.roles.actuator import ActuatorNode
 from hybridlab.nodes.roles.base import Rows, StepNode
 from hybridlab.nodes.roles.substructure import SubstructureNode
+from hybridlab.nodes.runtime.lockstep import lockstep
 
 if TYPE_CHECKING:
     from hybridlab.analysis.trajectory import Trajectory
@@ -32,28 +36,41 @@ def make_node(config: RunConfig, role: str) -> StepNode:
 
 
 def run_inprocess(config: RunConfig) -> Trajectory:
-    """Run `config` to its end; states sampled every dt_out."""
+    """Run `config` to its end; states sampled every dt_out.
+
+    Every role steps through `lockstep` as in its own process; the roles' stages are run in the plan's
+    order, each on the messages the others published (by signal and step) before it."""
     from hybridlab.config.plan import plan_of
 
     plan = plan_of(config.system)
-    nodes = [make_node(config, r) for r in plan.roles]
-    by_role = {n.role: n for n in nodes}
-    stages = [(i, by_role[st.role]) for i, st in enumerate(plan.stages)]
-    start = time.perf_counter()
-    mailbox: Rows = {}
-    for i, node in stages:
-        mailbox.update(node.initial_stage(i, {s: mailbox[s] for s in node.stage_inputs(i) if s in mailbox}))
+    nodes = {r: make_node(config, r) for r in plan.roles}
+    mailbox: dict[tuple[Signal, int], np.ndarray] = {}
+    samples: dict[str, list[np.ndarray]] = {r: [] for r in plan.roles}
     every = config.state_every
-    samples: dict[str, list[np.ndarray]] = {n.role: [n.state()] for n in nodes}
-    for k in range(config.steps):
-        for i, node in stages:
-            try:
-                mailbox.update(node.step_stage(k, i, {s: mailbox[s] for s in node.stage_inputs(i)}))
-            except RunError as e:  # named as the shell names it: the role and the step it could not compute
-                raise RunError(f"{node.role} at step {k + 1}: {e}") from None
-        if (k + 1) % every == 0:
-            for n in nodes:
-                samples[n.role].append(n.state())
+
+    def outbox(node: StepNode) -> tuple[Callable[[int, int, Rows], None], Callable[[int], None]]:
+        def publish(k: int, i: int, rows: Rows) -> None:
+            for s, v in rows.items():
+                mailbox[s, k] = v
+
+        def publish_state(k: int) -> None:
+            if k % every == 0:
+                samples[node.role].append(node.state())
+
+        return publish, publish_state
+
+    schedules = {r: lockstep(n, config.steps, *outbox(n)) for r, n in nodes.items()}
+    start = time.perf_counter()
+    needs = {r: next(s) for r, s in schedules.items()}
+    try:
+        for _ in range(config.steps + 1):  # the initial stages, then every step
+            for st in plan.stages:
+                inputs = nodes[st.role].inputs
+                rows = {inputs[n]: mailbox.pop((inputs[n], k)) for n, k in needs[st.role]}
+                with contextlib.suppress(StopIteration):  # (raised by a role's last stage of the run)
+                    needs[st.role] = schedules[st.role].send(rows)
+    except AbortError as e:  # named as the shell names it: the role and the step it could not compute
+        raise RunError(f"{e.node} at step {e.step}: {e.reason}") from None
     wall = time.perf_counter() - start
     t = np.arange(len(samples[plan.roles[0]])) * config.dt_out
     # (imported here: a role's process imports make_node, and the trajectory's analysis, the

@@ -24,7 +24,7 @@ import struct
 import sys
 import threading
 import time
-from collections.abc import Callable, Generator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -33,11 +33,12 @@ import zenoh
 
 from hybridlab.config.plan import Signal
 from hybridlab.config.run import RunConfig
-from hybridlab.errors import AbortError, CodecError, ConfigError, RunError
+from hybridlab.errors import AbortError, CodecError, ConfigError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher, is_matching
 from hybridlab.nodes.roles.base import Rows, StepNode
+from hybridlab.nodes.runtime.lockstep import Schedule, lockstep
 
 HELLO_PERIOD = 0.1  # s between Hello repeats until Start
 # A finished node's token may vanish before its Done arrives (different paths): wait this long for it.
@@ -322,8 +323,6 @@ class _Log:
             self.pub.put(codec.encode(batch))
 
 
-#: yields the inputs it needs next, as (index into node.inputs, step) pairs, and gets their rows
-Schedule = Generator[list[tuple[int, int]], Rows, None]
 _KEPT: set[int] = set()  # zenoh threads whose Python thread state is kept
 
 
@@ -445,7 +444,7 @@ class _Stepper:
     def _advance(self) -> None:
         """Feed the schedule for as long as the inputs it needs are all here."""
         assert self.schedule is not None
-        pending, signals = self.pending, self.signals
+        pending, signals, monotonic = self.pending, self.signals, time.monotonic
         while True:
             needed = self.needed
             for n, i in needed:
@@ -453,6 +452,7 @@ class _Stepper:
                     self.watch.waiting_for = signals[n].producer
                     return
             rows = {signals[n]: pending[n].pop(i) for n, i in needed}
+            self.watch.progress = monotonic()
             try:
                 self.needed = self.schedule.send(rows)
             except StopIteration:
@@ -465,46 +465,6 @@ class _Stepper:
         self.event.set()
 
 
-def _schedule(
-    config: RunConfig,
-    node: StepNode,
-    watch: _Watch,
-    publish: Callable[[int, Rows], None],
-    publish_state: Callable[[int], None],
-) -> Schedule:
-    """The lockstep of one node as a coroutine: it yields the input steps it needs, gets their rows."""
-    role = node.role
-    index = {s: n for n, s in enumerate(node.inputs)}
-    stages = [(i, [(index[s], s.lagged) for s in node.stage_inputs(i)]) for i in node.stages]
-    for i, ins in stages:
-        publish(0, node.initial_stage(i, (yield [(n, 0) for n, lagged in ins if not lagged])))
-    publish_state(0)
-    start = time.perf_counter()
-    pace = config.realtime and role == node.plan.stages[0].role
-    # per stage, its inputs and the offset of the step each needs (k lagged, k + 1 interpolated)
-    offsets = [(i, [(n, 0 if lagged else 1) for n, lagged in ins]) for i, ins in stages]
-    step_stage, monotonic = node.step_stage, time.monotonic
-    for k in range(config.steps):
-        watch.step = k
-        for i, ins in offsets:
-            rows_in = yield [(n, k + d) for n, d in ins]
-            watch.progress = monotonic()
-            try:
-                rows = step_stage(k, i, rows_in)
-            except RunError as e:  # e.g. a diverged state: the whole run stops, this node named at
-                raise AbortError(role, k + 1, str(e)) from None  # the step it could not compute
-            if pace and i == stages[0][0]:
-                lag = start + (k + 1) * config.dt - time.perf_counter()
-                if lag > 0:
-                    time.sleep(lag)
-                else:
-                    watch.overruns += 1
-            publish(k + 1, rows)
-        publish_state(k + 1)
-        if k == 1:
-            watch.deadline = config.step_deadline
-
-
 def _publishers(
     config: RunConfig,
     node: StepNode,
@@ -512,10 +472,13 @@ def _publishers(
     state_pub: Any,
     outbox: _Log,
     request_flush: Callable[[], None],
-) -> tuple[Callable[[int, Rows], None], Callable[[int], None]]:
-    """publish(k, rows): encode and put a stage's step-k messages; publish_state(k): the node's state
+    watch: _Watch,
+) -> tuple[Callable[[int, int, Rows], None], Callable[[int], None], Callable[[int], None]]:
+    """publish(k, i, rows): encode and put stage i's step-k messages; publish_state(k): the node's state
     every state_every steps, and a flush to the recorder every BATCH_STEPS. Both remember what they
-    put in `outbox`. (Everything per signal is looked up here once: they run on every step.)"""
+    put in `outbox`; begin_step(k): the watchdog's step and deadline. (Everything per signal is looked
+    up here once: they run on every step.) In a realtime run the first role's first stage waits for its
+    step's wall-clock time before it puts."""
     run, role, t_of = config.run_id, node.role, config.t
     encode = codec.encode
     out = {
@@ -524,13 +487,33 @@ def _publishers(
     }
     state_key, every, steps = keys.state(run, role), config.state_every, config.steps
 
-    def publish(k: int, rows: Rows) -> None:
+    def publish(k: int, i: int, rows: Rows) -> None:
         t = t_of(k)
         for s, v in rows.items():
             kind, joints, put, key = out[s]
             data = encode(kind(run, k, t, joints, v))  # type: ignore[call-arg]
             put(data)
             outbox.add(key, data, k)
+
+    clock = [0.0]  # when step 0 -> 1 started (perf_counter)
+    if config.realtime and role == node.plan.stages[0].role:
+        first, send = node.stages[0], publish
+
+        def publish(k: int, i: int, rows: Rows) -> None:
+            if k and i == first:  # step k - 1 -> k computed: wait for t_k in wall-clock time
+                lag = clock[0] + k * config.dt - time.perf_counter()
+                if lag > 0:
+                    time.sleep(lag)
+                else:
+                    watch.overruns += 1
+            send(k, i, rows)
+
+    def begin_step(k: int) -> None:
+        watch.step = k
+        if k == 0:
+            clock[0] = time.perf_counter()
+        elif k == 2:  # the first exchanges are done: the step deadline from now on
+            watch.deadline = config.step_deadline
 
     def publish_state(k: int) -> None:
         if k % every == 0:
@@ -540,7 +523,7 @@ def _publishers(
         if k % BATCH_STEPS == 0 or k == steps:
             request_flush()
 
-    return publish, publish_state
+    return publish, publish_state, begin_step
 
 
 WAIT = 0.05  # s the main thread waits on the stepper between looks at an abort
@@ -601,7 +584,9 @@ def _lockstep(
     watch.progress = time.monotonic()
 
     outbox = _Log(declare_publisher(session, keys.log(run, role)), config, role)
-    publish, publish_state = _publishers(config, node, pubs, state_pub, outbox, stepper.request_flush)
+    publish, publish_state, begin_step = _publishers(
+        config, node, pubs, state_pub, outbox, stepper.request_flush, watch
+    )
 
     def flush() -> None:
         with stepper.lock:
@@ -610,7 +595,7 @@ def _lockstep(
 
     start = time.perf_counter()
     try:
-        stepper.arm(_schedule(config, node, watch, publish, publish_state))
+        stepper.arm(lockstep(node, config.steps, publish, publish_state, begin_step))
         while True:
             stepper.event.wait(WAIT)
             stepper.event.clear()
