@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hybridlab.errors import ConfigError
+from hybridlab.interface import messages as msg
+from hybridlab.interface.messages import CHANNELS
 
 FLAT_ATOL = 1e-12  # m or rad: below this motion a channel counts as still
 FLAT_RTOL = 1e-9  # of the channel's largest |value|: rounding of a pose near 1 m is ~1e-16
@@ -228,8 +230,7 @@ def tracking_criteria(
 
 #: per cut joint: (command, achieved), each (n, 3) = (x [m], y [m], delta [rad]) at every step from step 0
 JointSignals = dict[str, tuple[np.ndarray, np.ndarray]]
-CHANNELS: tuple[str, ...] = ("x", "y", "delta")
-UNITS: dict[str, str] = {"x": "m", "y": "m", "delta": "rad"}
+UNITS: dict[str, str] = {c: msg.UNITS[c] for c in CHANNELS}
 
 
 def joint_tracking(

@@ -13,6 +13,7 @@ import numpy as np
 
 from hybridlab.analysis.instability import GrowthWindow, InstabilityReport, monitor, monitor_states
 from hybridlab.errors import ConfigError, RunError
+from hybridlab.interface.messages import POSE_COLUMNS
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.systems import Side, System, load_system
 
@@ -127,8 +128,7 @@ class Solution:
     def interface(self, joint: str, side: Side) -> np.ndarray:
         """(m, 6): pose (x, y, delta) and its rates at `joint` on side C or P (Eqs. B.4-B.6)."""
         s = self.system.sides(joint)[side]
-        comps = ("x", "y", "delta", "x_d", "y_d", "delta_d")
-        return self.observed[:, [self.system.observables.index(f"{joint}.{s}.{c}") for c in comps]]
+        return self.observed[:, [self.system.observables.index(f"{joint}.{s}.{c}") for c in POSE_COLUMNS]]
 
     def interface_force(self, joint: str) -> np.ndarray:
         """(m, 3): (F_x, F_y, M_z) the actuator applies to the following side of a cut joint."""

@@ -10,6 +10,7 @@ import numpy as np
 
 from hybridlab.analysis.monolithic import Solution
 from hybridlab.config.run import RunConfig
+from hybridlab.mechanics.layout import JOINT_STATES
 from hybridlab.mechanics.systems import system_of
 
 
@@ -45,9 +46,9 @@ class Trajectory:
         if "actuator" in self.states:
             n = len(sys_.split.cuts)
             # (time, u_p|w|z, joint, channel); a servo-hydraulic channel's own states follow (issue 7)
-            x = self.states["actuator"][:, : 9 * n].reshape(len(self.t), 3, n, 3)
+            x = self.states["actuator"][:, : JOINT_STATES * n].reshape(len(self.t), 3, n, 3)
             for k in range(n):
-                y[:, 2 * nq + 9 * k : 2 * nq + 9 * k + 9] = x[:, :, k, :].reshape(len(self.t), 9)
+                y[:, sys_.layout.actuator(k)] = x[:, :, k, :].reshape(len(self.t), JOINT_STATES)
         observed = np.empty((len(self.t), len(sys_.observables)))
         sys_.module.observe_series(np.ascontiguousarray(self.t, dtype=float), y, p, False, True, observed)
         return Solution(sys_, cfg.params, self.t, y, observed, False, self.wall_time, {})

@@ -26,10 +26,10 @@ from pathlib import Path
 from typing import Any, Literal
 
 from hybridlab.errors import ConfigError
+from hybridlab.interface.messages import CHANNELS
 from hybridlab.jsonfile import read_json
 
 Kind = Literal["specimen", "actuator"]
-CHANNELS = ("x", "y", "delta")
 FORCES = ("F_x", "F_y", "M_z")
 ACTUATOR_INPUTS = ("command",)
 ACTUATOR_OUTPUTS = ("achieved", "achieved_d", "achieved_dd")

@@ -15,11 +15,11 @@ from typing import Any
 
 from hybridlab.config.fmu_mapping import FmuMapping
 from hybridlab.errors import ConfigError
+from hybridlab.interface.messages import CHANNELS
 from hybridlab.mechanics.servo_hydraulic import ServoHydraulic
 
 ACTUATORS = ("pi-smd", "servo-hydraulic", "fmu")
 COMPENSATORS = ("none", "horiuchi", "ats")
-CHANNELS = ("x", "y", "delta")
 #: the settings one channel names over the lab's default: ((key, value), ...), keys of ChannelLab
 ChannelOverrides = tuple[tuple[str, Any], ...]
 

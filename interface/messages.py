@@ -21,7 +21,9 @@ PROTOCOL_VERSION = 1
 #: the cut joints an interface row may name (same as hybridlab.mechanics.splits.JOINTS)
 JOINTS: tuple[str, ...] = ("base", "boom")
 
-POSE_COLUMNS: tuple[str, ...] = ("x", "y", "delta", "x_d", "y_d", "delta_d")
+#: the three channels of every cut joint, in the order of every pose, rate, force and actuator row
+CHANNELS: tuple[str, ...] = ("x", "y", "delta")
+POSE_COLUMNS: tuple[str, ...] = (*CHANNELS, *(f"{c}_d" for c in CHANNELS))
 MOTION_COLUMNS: tuple[str, ...] = (*POSE_COLUMNS, "x_dd", "y_dd", "delta_dd")
 FORCE_COLUMNS: tuple[str, ...] = ("F_x", "F_y", "M_z")
 

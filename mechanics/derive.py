@@ -24,7 +24,10 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
+from hybridlab.interface.messages import POSE_COLUMNS
 from hybridlab.mechanics import substructures as sub
+from hybridlab.mechanics.layout import StateLayout
+from hybridlab.mechanics.parameters import ACTUATOR_PARAMETERS
 from hybridlab.mechanics.splits import JOINTS, MEMBERS, SPLITS, Split, body_name
 
 GENERATED = Path(__file__).parent / "generated"
@@ -43,7 +46,6 @@ def callee_stamp() -> str:
 
 
 FREE_BASE = {"base": ("x_s", "y_s", "delta_s"), "boom": ("x_a", "y_a", "delta_a")}
-ACTUATOR_PARAMETERS = ("m_a", "c_a", "k_a", "k_p", "k_i")
 SYSTEM_PARAMETERS = ("u_gx", "A", "Omega", "omega_c")
 
 
@@ -221,7 +223,7 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
     nq = sum(sizes)
     ni = len(split.cuts)
     n_kkt = nq + 3 * ni
-    n_y = 2 * nq + 9 * ni
+    n_y = StateLayout(nq, ni).size
     coords = [f"{s}" for g in groups for s in bodies[g].kin.q]
     owner = {m: k for k, g in enumerate(groups) for m in g}
     pidx = {name: i for i, name in enumerate(params)}
@@ -253,12 +255,7 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
         "# then per joint the interface force (F_x, F_y, M_z) on the following side (0 if not cut),"
         " then T, U."
     )
-    obs = [
-        f"{j}.{side}.{c}"
-        for j in JOINTS
-        for side in ("upstream", "downstream")
-        for c in ("x", "y", "delta", "x_d", "y_d", "delta_d")
-    ]
+    obs = [f"{j}.{side}.{c}" for j in JOINTS for side in ("upstream", "downstream") for c in POSE_COLUMNS]
     obs += [f"{j}.{c}" for j in JOINTS for c in ("F_x", "F_y", "M_z")] + ["T", "U"]
     L.append(f"OBSERVABLES = {tuple(obs)!r}\n")
 
@@ -297,7 +294,7 @@ def system_module(split: Split, bodies: dict[tuple[str, ...], Body], params: lis
         kc, cc = port_call(cut.joint, cmd, f"c{i}", work)
         kf, cf = port_call(cut.joint, fol, f"f{i}", work)
         oc, nc, of, nf = offs[kc], sizes[kc], offs[kf], sizes[kf]
-        a = 2 * nq + 9 * i
+        a = StateLayout(nq, ni).actuator(i).start
         row = nq + 3 * i
         iface_code += [cc, cf, "    for i in range(3):"]
         iface_code += [
@@ -459,7 +456,7 @@ def node_module(split: Split, side: str, bodies: dict[tuple[str, ...], Body], pa
         f"SYSTEM_INDEX = {tuple(sys_index)!r}  # position of each coordinate in the system's COORDINATES",
         f"PARAMETERS = {tuple(params)!r}",
         f"FOLLOWS = {tuple(j for j, _ in follows)!r}\nCOMMANDS = {tuple(j for j, _ in commands)!r}",
-        f"NQ = {nq}\nN_STATE = {2 * nq + 9 * nc}\nN_INPUT = {n_in}\nN_COEF = {3 * (nf + nc)}",
+        f"NQ = {nq}\nN_STATE = {StateLayout(nq, nc).size}\nN_INPUT = {n_in}\nN_COEF = {3 * (nf + nc)}",
         f"BODY_BOUNDS = {(*offs, nq)!r}  # body k on KKT rows BODY_BOUNDS[k]:BODY_BOUNDS[k + 1]\n",
     ]
 
@@ -469,7 +466,7 @@ def node_module(split: Split, side: str, bodies: dict[tuple[str, ...], Body], pa
     L += _ground_function(P)
     L.append("@njit(cache=True)\ndef evaluate(t, y, p, inp, madd, dy, lam, cmd):")
     L.append(
-        f'    """Writes dy[{2 * nq + 9 * nc}] = f(t, y; inp), lam[{3 * nf}] and cmd[{9 * nc}]. madd[{nc}, 3, 3]\n'
+        f'    """Writes dy[{StateLayout(nq, nc).size}] = f(t, y; inp), lam[{3 * nf}] and cmd[{9 * nc}]. madd[{nc}, 3, 3]\n'
         "    is the follower's interface mass at each COMMANDS port (interface model, paper-notes N13):\n"
         "    the force there is inp's + madd u_m'', u_m'' the acceleration of a model actuator (states\n"
         '    y[2 NQ + 9 i:], like the actuator node\'s) driven by the port; cmd[9i + 6:9i + 9] is that force."""'
@@ -500,7 +497,7 @@ def node_module(split: Split, side: str, bodies: dict[tuple[str, ...], Body], pa
         ]
     for i, (joint, k) in enumerate(commands):
         o, n = offs[k], sizes[k]
-        a, x = 9 * nf + 3 * i, 2 * nq + 9 * i
+        a, x = 9 * nf + 3 * i, StateLayout(nq, nc).actuator(i).start
         L += [
             work.view("pos", 3),
             work.view("vel", 3),

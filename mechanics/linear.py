@@ -27,11 +27,12 @@ from typing import Any, Literal
 import numpy as np
 
 from hybridlab.errors import ConfigError
-from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.interface.messages import POSE_COLUMNS
+from hybridlab.mechanics.layout import StateLayout
+from hybridlab.mechanics.parameters import ACTUATOR_PARAMETERS, CraneParameters
 from hybridlab.mechanics.splits import LINEAR, Split
 
 JOINT = "base"  # the specimen's base; the wire names interface rows base or boom (N15)
-ACTUATOR = ("m_a", "c_a", "k_a", "k_p", "k_i")
 # The parameter vector p of the linear equations (mechanics/linear_kernels.py reads it by position).
 PARAMETERS: tuple[str, ...] = (
     "n",
@@ -48,10 +49,9 @@ PARAMETERS: tuple[str, ...] = (
     "Omega",
     "ground",
     "force_at",
-    *ACTUATOR,
+    *ACTUATOR_PARAMETERS,
     "omega_c",
 )
-POSE = ("x", "y", "delta")
 
 
 def _number(v: Any) -> bool:
@@ -165,8 +165,7 @@ class LinearEquations:
 
     @property
     def OBSERVABLES(self) -> tuple[str, ...]:
-        pose = (*POSE, *(f"{c}_d" for c in POSE))
-        obs = [f"{JOINT}.{side}.{c}" for side in ("upstream", "downstream") for c in pose]
+        obs = [f"{JOINT}.{side}.{c}" for side in ("upstream", "downstream") for c in POSE_COLUMNS]
         return (*obs, f"{JOINT}.F_x", f"{JOINT}.F_y", f"{JOINT}.M_z", "T", "U")
 
     def observe(self, t: float, y: np.ndarray, p: np.ndarray, ideal: bool, out: np.ndarray) -> None:
@@ -232,6 +231,11 @@ class LinearSystem:
         return self.module.N_STATE
 
     @property
+    def layout(self) -> StateLayout:
+        """How y is sliced: q, q_d, the actuator states of each cut joint."""
+        return StateLayout(self.nq, len(self.split.cuts))
+
+    @property
     def observables(self) -> tuple[str, ...]:
         return self.module.OBSERVABLES
 
@@ -258,7 +262,7 @@ class LinearSystem:
             s.Omega,
             1.0 if s.excitation == "ground" else 0.0,
             s.force_at,
-            *(getattr(a, n) for n in ACTUATOR),
+            *a.values(),
             CONSTRAINT_RATE,
         )
         return np.array(values, dtype=float)
@@ -280,7 +284,7 @@ class LinearSystem:
         y0[: s.n], y0[nq : nq + s.n] = x0, v0
         y0[s.n], y0[nq + s.n] = x0[-1], v0[-1]
         u_c, v_c = np.array([x0[-1], 0.0, 0.0]), np.array([v0[-1], 0.0, 0.0])
-        y0[2 * nq :] = actuator_initial_state(params.actuator, u_c, v_c)
+        y0[self.layout.actuators] = actuator_initial_state(params.actuator, u_c, v_c)
         return y0
 
     def observe(self, t: float, y: np.ndarray, p: np.ndarray, *, ideal: bool = False) -> np.ndarray:

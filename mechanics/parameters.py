@@ -70,6 +70,15 @@ class Actuator:
     k_p: float = 10.0
     k_i: float = 55.0
 
+    def values(self) -> tuple[float, ...]:
+        """(m_a, c_a, k_a, k_p, k_i): the gains in the order of ACTUATOR_PARAMETERS, as the compiled
+        actuator (`hybridlab.mechanics.actuator`) and the parameter vectors take them."""
+        return tuple(getattr(self, n) for n in ACTUATOR_PARAMETERS)
+
+
+#: the actuator's parameter names (Table A.4), in the order of every parameter vector that holds them
+ACTUATOR_PARAMETERS: tuple[str, ...] = tuple(f.name for f in fields(Actuator))
+
 
 @dataclass(frozen=True)
 class InitialState:
@@ -162,11 +171,7 @@ class CraneParameters:
             "u_gx": ic.u_gx,
             "A": ex.A,
             "Omega": ex.Omega,
-            "m_a": a.m_a,
-            "c_a": a.c_a,
-            "k_a": a.k_a,
-            "k_p": a.k_p,
-            "k_i": a.k_i,
+            **dict(zip(ACTUATOR_PARAMETERS, a.values(), strict=True)),
         }
 
 

@@ -17,7 +17,9 @@ from typing import Literal, TypeAlias
 import numpy as np
 
 from hybridlab.errors import ConfigError
+from hybridlab.interface.messages import CHANNELS
 from hybridlab.mechanics.actuator import initial_state as actuator_initial_state
+from hybridlab.mechanics.layout import StateLayout
 from hybridlab.mechanics.linear import LinearStructure, LinearSystem
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.splits import JOINTS, MEMBERS, SPLITS, Split, get_split
@@ -50,6 +52,11 @@ class System:
     @property
     def n_state(self) -> int:
         return int(self.module.N_STATE)
+
+    @property
+    def layout(self) -> StateLayout:
+        """How y is sliced: q, q_d, the actuator states of each cut joint."""
+        return StateLayout(self.nq, len(self.split.cuts))
 
     @property
     def observables(self) -> tuple[str, ...]:
@@ -87,7 +94,7 @@ class System:
                 ("base", ("x_s", "y_s", "delta_s")),
                 ("boom", ("x_a", "y_a", "delta_a")),
             ):
-                for sym, comp in zip((x, y, d), ("x", "y", "delta"), strict=True):
+                for sym, comp in zip((x, y, d), CHANNELS, strict=True):
                     named[sym] = obs[names.index(f"{joint}.upstream.{comp}")]
                     named[sym + "_d"] = obs[names.index(f"{joint}.upstream.{comp}_d")]
         y0 = np.zeros(self.n_state)
@@ -100,9 +107,9 @@ class System:
             names = self.observables
             for k, cut in enumerate(self.split.cuts):
                 side = "upstream" if cut.follower == "downstream" else "downstream"
-                u_c = [obs[names.index(f"{cut.joint}.{side}.{c}")] for c in ("x", "y", "delta")]
-                v_c = [obs[names.index(f"{cut.joint}.{side}.{c}_d")] for c in ("x", "y", "delta")]
-                y0[2 * nq + 9 * k : 2 * nq + 9 * k + 9] = actuator_initial_state(params.actuator, u_c, v_c)
+                u_c = [obs[names.index(f"{cut.joint}.{side}.{c}")] for c in CHANNELS]
+                v_c = [obs[names.index(f"{cut.joint}.{side}.{c}_d")] for c in CHANNELS]
+                y0[self.layout.actuator(k)] = actuator_initial_state(params.actuator, u_c, v_c)
         return y0
 
     def observe(self, t: float, y: np.ndarray, p: np.ndarray, *, ideal: bool = False) -> np.ndarray:

@@ -40,6 +40,7 @@ import numpy as np
 
 from hybridlab.analysis.monolithic import Solution
 from hybridlab.errors import ConfigError
+from hybridlab.interface.messages import CHANNELS
 from hybridlab.mechanics.parameters import CraneParameters
 
 #: half the width of each support frame, as a fraction of min(l_x, l_y) (not in the paper)
@@ -208,7 +209,7 @@ def ground_outline(ug: np.ndarray, params: CraneParameters, margin: float = 0.2)
 
 
 def _pose(sol: Solution, joint: str, side: str) -> np.ndarray:
-    return np.column_stack([sol.observable(f"{joint}.{side}.{c}") for c in ("x", "y", "delta")])
+    return np.column_stack([sol.observable(f"{joint}.{side}.{c}") for c in CHANNELS])
 
 
 def crane_geometry(sol: Solution, scale: float = 1.0) -> CraneGeometry:

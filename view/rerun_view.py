@@ -76,6 +76,8 @@ from hybridlab.analysis.monolithic import Solution, SolverOptions, simulate
 from hybridlab.analysis.norms import ErrorNorms, error_norms
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError, RunError
+from hybridlab.interface.messages import CHANNELS
+from hybridlab.interface.messages import UNITS as WIRE_UNITS
 from hybridlab.recorder.reader import Recording, read_run
 from hybridlab.recorder.replay import SignalSeries, signal_series, step_signals, trajectory_from_recording
 from hybridlab.view.rerun_geometry import Camera, CraneGeometry, camera_for, crane_geometry
@@ -83,8 +85,7 @@ from hybridlab.view.rerun_geometry import Camera, CraneGeometry, camera_for, cra
 APP_ID = "hybridlab"
 SIM_TIME = "sim_time"
 STEP = "step"
-CHANNELS: tuple[str, ...] = ("x", "y", "delta")
-UNITS = {"x": "m", "y": "m", "delta": "rad"}
+UNITS = {c: WIRE_UNITS[c] for c in CHANNELS}
 DEFAULT_SCALE = 20.0
 LINEAR = "linear"  # the system name of the linear structure (no crane, no RS)
 

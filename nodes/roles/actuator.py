@@ -13,12 +13,11 @@ from hybridlab.config.lab import Lab
 from hybridlab.config.plan import Signal
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import RunError
+from hybridlab.interface.messages import CHANNELS
 from hybridlab.mechanics.actuator import advance, pi_smd_acceleration
 from hybridlab.nodes.roles import inputs as poly
 from hybridlab.nodes.roles.actuator_lab import LabChannels, warm_up
 from hybridlab.nodes.roles.base import Rows, StepNode, initial_interface
-
-CHANNELS = ("x", "y", "delta")
 
 
 class ActuatorNode(StepNode):
@@ -27,15 +26,15 @@ class ActuatorNode(StepNode):
     def __init__(self, config: RunConfig) -> None:
         super().__init__(config)
         self.joints = tuple(c.joint for c in self.system.split.cuts)
-        nq, n = self.system.nq, len(self.joints)
-        blocks = self.y0[2 * nq : 2 * nq + 9 * n].reshape(n, 3, 3)  # (joint, u_p|w|z, channel)
+        n = len(self.joints)
+        blocks = self.y0[self.system.layout.actuators].reshape(n, 3, 3)  # (joint, u_p|w|z, channel)
         # x (u_p, w, z of every channel) and acc (u_p'') are rows of one buffer, so that an achieved
         # message's rows are one gather from it (`_achieved`); both are only ever written in place
         self.buf = np.zeros((4, 3 * n))
         self.x, self.acc = self.buf[:3], self.buf[3]
         self.x[:] = blocks.transpose(1, 0, 2).reshape(3, 3 * n)
         a = self.params.actuator
-        self.gains = np.array([a.m_a, a.c_a, a.k_a, a.k_p, a.k_i])
+        self.gains = np.array(a.values())
         self.x0 = self.x[0].copy()  # where every channel starts: its stroke is measured from here
         self.stroke_limit = np.tile(config.limits.per_channel("stroke"), n)
         self.velocity_limit = np.tile(config.limits.per_channel("velocity"), n)

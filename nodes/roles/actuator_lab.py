@@ -17,13 +17,12 @@ import numpy as np
 
 from hybridlab.config.fmu_mapping import ACTUATOR_OUTPUTS
 from hybridlab.config.lab import ChannelLab, Lab
+from hybridlab.interface.messages import CHANNELS
 from hybridlab.mechanics import servo_hydraulic as servo
 from hybridlab.nodes.roles import inputs as poly
 from hybridlab.nodes.roles.compensation import AdaptiveTimeSeries, DelayLine, Horiuchi
 from hybridlab.nodes.roles.fmu import FmuUnit
 from hybridlab.nodes.roles.sensors import noise_source, read
-
-CHANNELS = ("x", "y", "delta")
 
 
 @dataclass

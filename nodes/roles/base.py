@@ -15,7 +15,9 @@ import numpy as np
 
 from hybridlab.config.plan import Plan, Signal, cut_sides, plan_of
 from hybridlab.config.run import RunConfig
+from hybridlab.interface.messages import POSE_COLUMNS
 from hybridlab.mechanics.actuator import pi_smd_acceleration
+from hybridlab.mechanics.parameters import ACTUATOR_PARAMETERS
 from hybridlab.mechanics.systems import AnySystem, system_of
 
 Rows = dict[Signal, np.ndarray]
@@ -89,18 +91,12 @@ def initial_interface(system: AnySystem, y0: np.ndarray, p: np.ndarray) -> dict[
     """
     obs = system.observe(0.0, y0, p)
     names = system.observables
-    a = p[[system.module.PARAMETERS.index(n) for n in ("m_a", "c_a", "k_a", "k_p", "k_i")]]
+    a = p[[system.module.PARAMETERS.index(n) for n in ACTUATOR_PARAMETERS]]
     out: dict[str, dict[str, np.ndarray]] = {}
-    nq = system.nq
     for k, cut in enumerate(system.split.cuts):
         side = "upstream" if cut.follower == "downstream" else "downstream"
-        cmd = np.array(
-            [
-                obs[names.index(f"{cut.joint}.{side}.{c}")]
-                for c in ("x", "y", "delta", "x_d", "y_d", "delta_d")
-            ]
-        )
-        act = y0[2 * nq + 9 * k : 2 * nq + 9 * k + 9]
+        cmd = np.array([obs[names.index(f"{cut.joint}.{side}.{c}")] for c in POSE_COLUMNS])
+        act = y0[system.layout.actuator(k)]
         acc = np.array(
             [pi_smd_acceleration(cmd[i], cmd[3 + i], act[i], act[3 + i], act[6 + i], *a) for i in range(3)]
         )

@@ -32,6 +32,7 @@ import numpy as np
 from hybridlab.config.fmu_mapping import FmuMapping, FmuModel, Kind, check_model
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError, RunError
+from hybridlab.interface.messages import CHANNELS
 
 MAX_ORDER = 5  # highest input derivative set (the lockstep's polynomials are quintic)
 _FACTORIAL = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
@@ -268,7 +269,7 @@ def resolve_run(config: RunConfig) -> RunConfig:
             {
                 c
                 for j in cuts
-                for c in ("x", "y", "delta")
+                for c in CHANNELS
                 if f"{j}.{c}" not in own and lab.channel(j, c).actuator == "fmu"
             }
         )

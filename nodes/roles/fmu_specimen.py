@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from hybridlab.config.fmu_mapping import CHANNELS, FORCES
+from hybridlab.config.fmu_mapping import FORCES
 from hybridlab.config.lab import Lab
 from hybridlab.config.plan import Signal
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
+from hybridlab.interface.messages import CHANNELS
 from hybridlab.nodes.roles import inputs as poly
 from hybridlab.nodes.roles.base import Rows, StepNode, initial_interface
 from hybridlab.nodes.roles.fmu import FmuUnit

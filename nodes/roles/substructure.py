@@ -41,7 +41,7 @@ class SubstructureNode(StepNode):
         cuts = [c.joint for c in self.system.split.cuts]
         for j in m.COMMANDS:
             kc = cuts.index(j)
-            model.append(self.y0[2 * nq + 9 * kc : 2 * nq + 9 * kc + 9])
+            model.append(self.y0[self.system.layout.actuator(kc)])
         self.y = np.concatenate([self.y0[idx], self.y0[nq + idx], *model])
         self.n_body = 2 * len(idx)
         self.lam = np.zeros(3 * len(m.FOLLOWS))

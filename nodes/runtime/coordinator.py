@@ -23,13 +23,12 @@ from hybridlab.errors import AbortError, CodecError, ConfigError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher
-from hybridlab.nodes.runtime.shell import STALL
+from hybridlab.nodes.runtime.shell import LOST_GRACE, STALL
 from hybridlab.nodes.runtime.signals import InterfaceSignals
 
 ROLE = "coordinator"
 STALL_WINDOW = 0.15  # s to gather stall reports before naming the culprit
 START_REPEAT = 0.1  # s between repeats of Start until every role has begun
-LOST_GRACE = 0.3  # s to wait for the Done of a node whose token went (it may have just finished)
 Progress = Callable[[int, float], None]
 Samples = Callable[[list[int], dict[str, list[np.ndarray]]], None]  # steps, role -> state at each step
 Batches = Callable[[msg.Batch], None]  # a Batch a node sent for the recorder (keys.log), decoded

@@ -41,7 +41,8 @@ from hybridlab.nodes.roles.base import Rows, StepNode
 from hybridlab.nodes.runtime.lockstep import Schedule, lockstep
 
 HELLO_PERIOD = 0.1  # s between Hello repeats until Start
-# A finished node's token may vanish before its Done arrives (different paths): wait this long for it.
+#: s to wait for the Done of a node whose liveliness token went: a finished node's token may vanish
+#: before its Done arrives (they take different paths). The nodes and the coordinator both wait this long.
 LOST_GRACE = 0.3
 FIRST_STEP_DEADLINE = 10.0  # s
 STALL = "stalled:"  # reason prefix of a stall report
