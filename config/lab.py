@@ -18,6 +18,8 @@ from hybridlab.errors import ConfigError
 from hybridlab.interface.messages import CHANNELS
 from hybridlab.mechanics.servo_hydraulic import ServoHydraulic
 
+#: the kinds of actuator a channel may name, each a class of `hybridlab.nodes.roles.actuator_kinds`
+#: by that name (a new kind: its class there, its name here)
 ACTUATORS = ("pi-smd", "servo-hydraulic", "fmu")
 COMPENSATORS = ("none", "horiuchi", "ats")
 #: the settings one channel names over the lab's default: ((key, value), ...), keys of ChannelLab

@@ -1,6 +1,8 @@
-"""The actuator/controller node: the PI controller and spring-mass-damper actuator of every interface
-channel (Eqs. 73-74, `hybridlab.mechanics.actuator`). It receives commands and sends achieved motion;
-it never sees a substructure (OpenFresco's "control" layer: it only drives and reads).
+"""The actuator/controller node: the controller and actuator of every interface channel, by default
+the paper's PI controller and spring-mass-damper (Eqs. 73-74, `hybridlab.mechanics.actuator`), of
+whichever kind the lab names per channel (`hybridlab.nodes.roles.actuator_kinds`). It receives
+commands and sends achieved motion; it never sees a substructure (OpenFresco's "control" layer: it
+only drives and reads).
 """
 
 from __future__ import annotations
@@ -14,9 +16,10 @@ from hybridlab.config.plan import Signal
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import RunError
 from hybridlab.interface.messages import CHANNELS
-from hybridlab.mechanics.actuator import advance, pi_smd_acceleration
+from hybridlab.mechanics.layout import ACTUATOR_STATES
 from hybridlab.nodes.roles import inputs as poly
-from hybridlab.nodes.roles.actuator_lab import LabChannels, warm_up
+from hybridlab.nodes.roles.actuator_kinds import ActuatorKind, Bench, kinds_of
+from hybridlab.nodes.roles.actuator_lab import LabChannels
 from hybridlab.nodes.roles.base import Rows, StepNode, initial_interface
 
 
@@ -27,7 +30,8 @@ class ActuatorNode(StepNode):
         super().__init__(config)
         self.joints = tuple(c.joint for c in self.system.split.cuts)
         n = len(self.joints)
-        blocks = self.y0[self.system.layout.actuators].reshape(n, 3, 3)  # (joint, u_p|w|z, channel)
+        # (joint, u_p|w|z, channel)
+        blocks = self.y0[self.system.layout.actuators].reshape(n, len(ACTUATOR_STATES), len(CHANNELS))
         # x (u_p, w, z of every channel) and acc (u_p'') are rows of one buffer, so that an achieved
         # message's rows are one gather from it (`_achieved`); both are only ever written in place
         self.buf = np.zeros((4, 3 * n))
@@ -49,27 +53,38 @@ class ActuatorNode(StepNode):
             for r, j in enumerate(s.joints):
                 self.source[j] = (s, r)
         self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
-        self.lab: LabChannels | None = None  # a lab's imperfections (issue 7); None: the paper's ideal
-        if config.lab != Lab():
-            cmd = [self.start[j]["command"] for j in self.joints]
-            u0, v0 = np.concatenate([c[:3] for c in cmd]), np.concatenate([c[3:6] for c in cmd])
-            self.lab = LabChannels(config.lab, self.joints, u0, v0, config.dt)
-            sc = self.lab.stroke_cols  # servo-hydraulic and FMU channels
-            self.x[0, sc] = u0[sc] + self.lab.stroke_out[0]
-            self.x[1, sc] = self.lab.stroke_out[1]
-            warm_up(self.lab)
-        # compile (or load from numba's cache) before the run, not during its first step; the
-        # interface polynomials' many specialisations are compiled by `hybridlab.nodes.runtime.warmup`
-        advance(config.dt, 1, self.x.copy(), np.zeros((3 * n, poly.N_COEF)), self.gains, self.acc.copy())
+        cmd = [self.start[j]["command"] for j in self.joints]
+        lab = config.lab
+        self.bench = Bench(
+            self.x,
+            self.acc,
+            np.concatenate([c[:3] for c in cmd]),
+            np.concatenate([c[3:6] for c in cmd]),
+            self.gains,
+            config.dt,
+            self.m,
+            lab,
+            tuple(lab.channel(j, c) for j in self.joints for c in CHANNELS),
+            tuple(f"{j}.{c}" for j in self.joints for c in CHANNELS),
+        )
+        # each channel's actuator, of the kind the lab names for it (the paper's by default)
+        self.kinds = kinds_of(self.bench)
+        self.stateful = [kind for kind in self.kinds if kind.state_names]
+        self.kind_columns: dict[tuple[str, ...], list[tuple[ActuatorKind, np.ndarray | None]]] = {}
+        in_stroke = np.zeros(3 * n, dtype=bool)
+        for kind in self.kinds:
+            in_stroke[kind.cols] = kind.in_stroke
+        # a lab's compensator, delay and sensor (issue 7); None: the paper's ideal command
+        self.lab = None if lab == Lab() else LabChannels(self.bench, in_stroke)
 
     @property
     def state_names(self) -> tuple[str, ...]:
-        names = tuple(f"{j}.{v}_{c}" for v in ("u_p", "w", "z") for j in self.joints for c in CHANNELS)
-        return names + (self.lab.servo_state_names if self.lab is not None else ())
+        names = tuple(f"{j}.{v}_{c}" for v in ACTUATOR_STATES for j in self.joints for c in CHANNELS)
+        return names + tuple(name for kind in self.stateful for name in kind.state_names)
 
     def state(self) -> np.ndarray:
-        if self.lab is not None and self.lab.xs.size:
-            return np.concatenate([self.x.reshape(-1), self.lab.xs.reshape(-1)])
+        if self.stateful:
+            return np.concatenate([self.x.reshape(-1), *(kind.state() for kind in self.stateful)])
         return self.x.reshape(-1).copy()
 
     def _command_at_start(self, inputs: Rows, joint: str) -> np.ndarray:
@@ -136,22 +151,29 @@ class ActuatorNode(StepNode):
             self.columns[joints] = cols
         return cols
 
-    def _initial(self, joints: tuple[str, ...], inputs: Rows) -> Rows:
-        g = self.gains
-        for j in joints:
-            c = self._command_at_start(inputs, j)
-            i = 3 * self.joints.index(j)
-            for ch in range(3):
-                self.acc[i + ch] = pi_smd_acceleration(
-                    c[ch], c[3 + ch], self.x[0, i + ch], self.x[1, i + ch], self.x[2, i + ch], *g
-                )
-        if self.lab is not None:
+    def _kinds_of(self, joints: tuple[str, ...]) -> list[tuple[ActuatorKind, np.ndarray | None]]:
+        """The kinds among the columns of `joints`, each with which of them are its (None: all)."""
+        kinds = self.kind_columns.get(joints)
+        if kinds is None:
             cols = self._columns(joints)
-            cmd = [self._command_at_start(inputs, j) for j in joints]
-            u, v = np.concatenate([c[:3] for c in cmd]), np.concatenate([c[3:6] for c in cmd])
+            kinds = self.kind_columns[joints] = []
+            for kind in self.kinds:
+                sel = np.isin(cols, kind.cols)
+                if sel.any():
+                    kinds.append((kind, None if sel.all() else sel))
+        return kinds
+
+    def _initial(self, joints: tuple[str, ...], inputs: Rows) -> Rows:
+        cols = self._columns(joints)
+        cmd = [self._command_at_start(inputs, j) for j in joints]
+        u, v = np.concatenate([c[:3] for c in cmd]), np.concatenate([c[3:6] for c in cmd])
+        for kind, sel in self._kinds_of(joints):
+            if sel is None:
+                kind.initial(cols, u, v)
+            else:
+                kind.initial(cols[sel], u[sel], v[sel])
+        if self.lab is not None:
             self.lab.initial(cols, u, v)
-            sc = cols[self.lab.is_stroke(cols)]
-            self.acc[sc] = self.lab.stroke_out[2, np.searchsorted(self.lab.stroke_cols, sc)]
         for s in self.inputs:
             if not s.lagged and s in inputs:
                 self.history[s].append(np.asarray(inputs[s], dtype=float))
@@ -160,9 +182,14 @@ class ActuatorNode(StepNode):
     def _step(self, k: int, joints: tuple[str, ...], inputs: Rows) -> Rows:
         cols = self._columns(joints)
         if self.lab is not None:
-            self._step_lab(k, joints, cols, inputs)
+            coef = self._lab_command(k, joints, cols, inputs)
         else:
-            self._step_ideal(joints, cols, inputs)
+            coef = self._ideal_command(joints, cols, inputs)
+        for kind, sel in self._kinds_of(joints):
+            if sel is None:
+                kind.advance(k, cols, coef)
+            else:
+                kind.advance(k, cols[sel], coef[sel])
         self._interlocks(cols)
         sources = self.sources.get(joints)
         if sources is None:
@@ -175,8 +202,8 @@ class ActuatorNode(StepNode):
                 del h[0]
         return self._achieved(joints)
 
-    def _step_ideal(self, joints: tuple[str, ...], cols: np.ndarray, inputs: Rows) -> None:
-        """The paper's best case: every channel's PI loop follows the command polynomial."""
+    def _ideal_command(self, joints: tuple[str, ...], cols: np.ndarray, inputs: Rows) -> np.ndarray:
+        """The paper's best case: every channel's controller follows the command polynomial (its pose)."""
         dt = self.config.dt
         coef = np.zeros((len(cols), poly.N_COEF))
         for n, j in enumerate(joints):
@@ -188,28 +215,12 @@ class ActuatorNode(StepNode):
                 coef[3 * n : 3 * n + 3] = poly.taylor_command(new[:3], new[3:], prev, dt)
             else:
                 poly.hermite3_into(coef, 3 * n, h[-1], poly.as_rows(inputs[sig]), row, dt)
-        if len(cols) == self.x.shape[1]:
-            advance(dt, self.m, self.x, coef, self.gains, self.acc)
-        else:
-            x, acc = np.ascontiguousarray(self.x[:, cols]), np.empty(len(cols))
-            advance(dt, self.m, x, coef, self.gains, acc)
-            self.x[:, cols], self.acc[cols] = x, acc
+        return coef
 
-    def _step_lab(self, k: int, joints: tuple[str, ...], cols: np.ndarray, inputs: Rows) -> None:
-        """A lab's channels: compensator, delay, sensor, and the paper's, a servo-hydraulic or an FMU's
-        actuator."""
+    def _lab_command(self, k: int, joints: tuple[str, ...], cols: np.ndarray, inputs: Rows) -> np.ndarray:
+        """A lab's channels: the command through compensator, delay and sensor (`LabChannels.command`)."""
         assert self.lab is not None
         rows = [np.asarray(inputs[self.source[j][0]])[self.source[j][1]] for j in joints]
         lagged = any(self.source[j][0].lagged for j in joints)
         u, v = np.concatenate([r[:3] for r in rows]), np.concatenate([r[3:6] for r in rows])
-        coef = self.lab.command(k, cols, u, v, lagged, self.x[0, cols])
-        stroke = self.lab.is_stroke(cols)
-        pc = cols[~stroke]
-        if pc.size:
-            x, acc = np.ascontiguousarray(self.x[:, pc]), np.empty(pc.size)
-            advance(self.config.dt, self.m, x, np.ascontiguousarray(coef[~stroke]), self.gains, acc)
-            self.x[:, pc], self.acc[pc] = x, acc
-        if stroke.any():
-            out, sel = self.lab.advance_strokes(k, cols, coef, self.m)
-            sc = cols[sel]
-            self.x[0, sc], self.x[1, sc], self.acc[sc] = out[0], out[1], out[2]
+        return self.lab.command(k, cols, u, v, lagged, self.x[0, cols])
