@@ -6,7 +6,6 @@ reproduce it bit for bit (a test checks it); also the fast way to study the emul
 
 from __future__ import annotations
 
-import contextlib
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -62,13 +61,16 @@ def run_inprocess(config: RunConfig) -> Trajectory:
     schedules = {r: lockstep(n, config.steps, *outbox(n)) for r, n in nodes.items()}
     start = time.perf_counter()
     needs = {r: next(s) for r, s in schedules.items()}
+    order = [(st.role, nodes[st.role].inputs, schedules[st.role]) for st in plan.stages]
+    pop = mailbox.pop
     try:
         for _ in range(config.steps + 1):  # the initial stages, then every step
-            for st in plan.stages:
-                inputs = nodes[st.role].inputs
-                rows = {inputs[n]: mailbox.pop((inputs[n], k)) for n, k in needs[st.role]}
-                with contextlib.suppress(StopIteration):  # (raised by a role's last stage of the run)
-                    needs[st.role] = schedules[st.role].send(rows)
+            for role, inputs, schedule in order:
+                rows = {inputs[n]: pop((inputs[n], k)) for n, k in needs[role]}
+                try:
+                    needs[role] = schedule.send(rows)
+                except StopIteration:  # the role's last stage of the run
+                    needs[role] = []
     except AbortError as e:  # named as the shell names it: the role and the step it could not compute
         raise RunError(f"{e.node} at step {e.step}: {e.reason}") from None
     wall = time.perf_counter() - start
