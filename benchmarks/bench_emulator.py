@@ -41,20 +41,21 @@ def main() -> None:
 
 def measure(system: str, duration: float) -> int:
     """Measure and print one system's figures; its number of steps."""
-    from hybridlab.cli.run_command import file_step_times
     from hybridlab.config.run import RunConfig
     from hybridlab.nodes.runtime.inprocess import run_inprocess
     from hybridlab.nodes.runtime.launcher import launch
     from hybridlab.nodes.runtime.shell import DEFAULT_SLICE_US, NODE_SLICE_ENV
+    from hybridlab.recorder.process import command as recorder_command
+    from hybridlab.recorder.step_times import file_step_times
 
     cfg = RunConfig(run_id=f"bench-{os.getpid()}-{system}", system=system, duration=duration)
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        res = launch(cfg, Path(tmp))  # with the MCAP recorder attached
+        res = launch(cfg, Path(tmp), recorder=recorder_command)  # with the MCAP recorder attached
         total = time.perf_counter() - t0
         mcap = (res.run_dir / "run.mcap").stat().st_size
         step_times = file_step_times(res.run_dir / "run.mcap", cfg)
-        bare = launch(cfg.with_changes(run_id=f"{cfg.run_id}-bare"), Path(tmp), record=False)
+        bare = launch(cfg.with_changes(run_id=f"{cfg.run_id}-bare"), Path(tmp))
     dist = cfg.steps / res.trajectory.wall_time
     dist_bare = cfg.steps / bare.trajectory.wall_time
     one = run_inprocess(cfg)

@@ -120,7 +120,7 @@ def _run(duration: float, tmp: Path, with_recorder: bool, tag: str) -> tuple[flo
             thread = threading.Thread(target=target, daemon=True)
             thread.start()
             ready.wait(10)
-        res = launch(config, tmp / tag, connect=[endpoint], record=False)  # the recorder is the thread above
+        res = launch(config, tmp / tag, connect=[endpoint])  # the recorder is the thread above
         if thread is not None:
             thread.join(60)
     finally:

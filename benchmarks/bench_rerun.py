@@ -30,6 +30,7 @@ from pathlib import Path
 
 from hybridlab.config.run import RunConfig
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.view.rerun_view import DEFAULT_SCALE, load_view, save_rrd
 
@@ -39,7 +40,7 @@ TARGET = 5.0  # s
 def record_run(tmp: Path, duration: float, dt: float) -> Path:
     config = RunConfig(run_id="bench-rerun", system="HS1", duration=duration, dt=dt)
     t0 = time.perf_counter()
-    res = launch(config, tmp)
+    res = launch(config, tmp, recorder=recorder_command)
     took = time.perf_counter() - t0
     print(f"recorded HS1 to t = {duration:g}, dt = {dt:g} ({config.steps} steps) in {took:.1f} s")
     return res.run_dir / "run.mcap"
@@ -59,6 +60,7 @@ def live_cost(tmp: Path, duration: float, dt: float, repeat: int) -> int:
                 tmp,
                 on_samples=live.push if live is not None else None,
                 on_batch=live.on_batch if live is not None else None,
+                recorder=recorder_command,
             )
             busy = ""
             if live is not None:

@@ -24,13 +24,15 @@ import tempfile
 from pathlib import Path
 from hybridlab.config.run import RunConfig
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 
 system, duration = sys.argv[1], float(sys.argv[2])
 imported = time.monotonic()
 seen, said = [], []
 cfg = RunConfig(run_id=f"startup-{system}-{int(began * 1e3) % 10**9}", system=system, duration=duration)
 with tempfile.TemporaryDirectory() as tmp:
-    launch(cfg, Path(tmp), progress=lambda k, t: seen.append((time.monotonic(), k)),
+    launch(cfg, Path(tmp), recorder=recorder_command,
+           progress=lambda k, t: seen.append((time.monotonic(), k)),
            status=lambda s: said.append((time.monotonic() - began, s)))
 first = next(t for t, k in seen if k >= 1)
 tenth = next((t, k) for t, k in seen if k >= cfg.steps // 10)

@@ -33,6 +33,7 @@ def main() -> None:
     args = ap.parse_args()
     from hybridlab.config.run import RunConfig
     from hybridlab.nodes.runtime.launcher import launch
+    from hybridlab.recorder.process import command as recorder_command
 
     dt = 1e-3
     cfg = RunConfig(
@@ -48,7 +49,7 @@ def main() -> None:
 
         def go() -> None:
             try:
-                out["result"] = launch(cfg, Path(tmp))
+                out["result"] = launch(cfg, Path(tmp), recorder=recorder_command)
             except BaseException as e:
                 out["error"] = e
 

@@ -11,9 +11,8 @@ from pathlib import Path
 
 from hybridlab import __version__
 from hybridlab.cli.lab_args import add_lab_args
-from hybridlab.errors import AbortError, ConfigError, HybridlabError
-
-EXIT_BAD_INPUT, EXIT_ABORTED = 2, 3
+from hybridlab.errors import EXIT_BAD_INPUT, ConfigError, failure
+from hybridlab.nodes.runtime import role as role_process
 
 #: every HYBRIDLAB_* variable the command reads, shown by `hybridlab --help`
 ENVIRONMENT_HELP = """environment:
@@ -327,19 +326,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_lab_args(d, delay=False)
 
     n = sub.add_parser("node", help="one lab role as this process (for other machines, docker-compose)")
-    n.add_argument("role", help="computational, actuator, physical or coordinator")
-    n.add_argument("--config", type=Path, required=True, help="the run's config.json")
-    n.add_argument(
-        "--mode",
-        choices=("peer", "client"),
-        default="peer",
-        help="zenoh mode: peer or client (peer; client needs --connect to a router)",
-    )
-    n.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help=PEER_LISTEN_HELP)
-    n.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="connect endpoint")
-    n.add_argument(
-        "--with-recorder", action="store_true", help="coordinator: wait for the recorder before Start"
-    )
+    role_process.add_arguments(n, listen_help=PEER_LISTEN_HELP)
 
     z = sub.add_parser("router", help="a zenoh router as a plain process (Python session in router mode)")
     z.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
@@ -415,28 +402,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _preflight(args)
         return _dispatch(args)
-    except ConfigError as e:
-        print(f"hybridlab: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except AbortError as e:
-        print(f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}", file=sys.stderr)
-        return EXIT_ABORTED
-    except HybridlabError as e:
-        print(f"hybridlab: run failed: {e}", file=sys.stderr)
-        return EXIT_ABORTED
-    except KeyboardInterrupt:
-        print("hybridlab: interrupted", file=sys.stderr)
-        return 130
-    except OSError as e:
-        print(f"hybridlab: error: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as e:
-        if type(e).__module__.split(".")[0] != "zenoh":
-            raise
-        from hybridlab.interface.transport import zenoh_error_line
+    except BaseException as e:
+        known = failure(e)
+        if known is None and type(e).__module__.split(".")[0] == "zenoh":
+            from hybridlab.interface.transport import zenoh_error_line  # lazy: imports zenoh
 
-        print(f"hybridlab: error: {zenoh_error_line(e)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+            known = EXIT_BAD_INPUT, f"hybridlab: error: {zenoh_error_line(e)}"
+        if known is None:
+            raise
+        print(known[1], file=sys.stderr)
+        return known[0]
 
 
 def _dispatch(args: argparse.Namespace) -> int:
@@ -455,7 +430,7 @@ def _dispatch(args: argparse.Namespace) -> int:
     if args.command in ("run", "node", "router"):
         from hybridlab.cli import run_command as rc
 
-        return {"run": rc.run_command, "node": rc.node_command, "router": rc.router_command}[args.command](
+        return {"run": rc.run_command, "node": role_process.run, "router": rc.router_command}[args.command](
             args
         )
     if args.command in ("record", "recover", "replay"):

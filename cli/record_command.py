@@ -6,15 +6,11 @@ Library errors (ConfigError, RunError) reach `hybridlab.cli.main`, which prints 
 from __future__ import annotations
 
 import argparse
-import logging
-import signal
 import sys
-import threading
 from pathlib import Path
 
-from hybridlab.errors import ConfigError
+from hybridlab.errors import EXIT_ABORTED
 
-EXIT_ABORTED = 3
 EXIT_MISMATCH = 1
 
 
@@ -24,48 +20,18 @@ def _zenoh_conf(args: argparse.Namespace):  # type: ignore[no-untyped-def]
     return zenoh_config(mode=args.mode, listen=args.listen, connect=args.connect)
 
 
-def _stderr_logging() -> None:
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("[recorder] %(message)s"))
-    logger = logging.getLogger("hybridlab.recorder")
-    logger.addHandler(handler)
-    logger.setLevel(logging.INFO)
-    logger.propagate = False
-
-
 def record_command(args: argparse.Namespace) -> int:
     """Record one run until it ends (every role Done, or Abort), SIGINT/SIGTERM, or --timeout of silence."""
-    from hybridlab.recorder.recorder import record
+    from hybridlab.recorder import process
 
-    config_json = None
-    if args.config is not None:
-        try:
-            config_json = Path(args.config).read_text()
-        except OSError as e:
-            raise ConfigError(f"{args.config}: cannot read ({e.strerror or e})") from None
-    conf = _zenoh_conf(args)
-    _stderr_logging()
-    stop, ready = threading.Event(), threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
-
-    def announce() -> None:
-        if ready.wait(30):
-            print(f"recording run {args.run_id} to {args.out}", file=sys.stderr, flush=True)
-
-    threading.Thread(target=announce, daemon=True).start()
-    stats = record(
-        conf,
+    return process.main(
+        _zenoh_conf(args),
         args.run_id,
         args.out,
-        config_json=config_json,
-        stop=stop,
+        config_json=process.read_config_json(args.config),
         startup_timeout=args.timeout,
-        ready=ready,
         all_keys=args.all_keys,
     )
-    print(stats.line(), flush=True)
-    return EXIT_ABORTED if stats.reason == "abort" else 0
 
 
 def recover_command(args: argparse.Namespace) -> int:
@@ -113,8 +79,10 @@ def replay_command(args: argparse.Namespace) -> int:
         report = substitute(rec, args.substitute)
         print(report.line() + salvaged)
         return 0 if report.matches else EXIT_MISMATCH
-    from hybridlab.cli.run_command import recorded_step_times, summarise
+    from hybridlab.analysis.summary import summarise
+    from hybridlab.cli.summary_text import summary_text
     from hybridlab.recorder.replay import lockstep_digest, trajectory_from_recording
+    from hybridlab.recorder.step_times import recorded_step_times
 
     traj = trajectory_from_recording(rec)
     config = traj.config
@@ -130,7 +98,7 @@ def replay_command(args: argparse.Namespace) -> int:
     if config.realtime and not any(m.kind == "done" for m in rec.order):
         print("recording: no Done message, so the overruns of the nodes are not known (0 below)")
     result = summarise(config, traj, step_times=recorded_step_times(rec, config))
-    print(result.text)
+    print(summary_text(result))
     digest, count = lockstep_digest(rec)
     print(f"recording: {count} lockstep messages, payload SHA-256 {digest}")
     if traj.abort is not None:

@@ -21,6 +21,28 @@ from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.splits import SPLITS
 
+#: `hybridlab run`'s default divergence guard, in units of `kinetic_energy_scale`: 1,430 J for the
+#: paper's crane, 20 times the largest kinetic energy of RS at Omega = 1.75, 5.05, 7 and 10 over t = 300
+#: (71 J, at 7) and 30 times that of any node of HS1-HS3 at Omega = 1.75 to 9 over t = 20 (46 J); HS1
+#: with the ATS unlimited (`--ats-drift none`) passes it at t = 2.5 s (3,300 J by t = 20).
+KINETIC_ENERGY_GUARD = 2.0
+
+
+def kinetic_energy_scale(params: CraneParameters) -> float:
+    """The crane's energy scale [J]: the potential energy of lifting the cabin, boom and payload by
+    the cable length, (m_r + m_b + m_m) g R_0, plus the kinetic energy of the whole crane moving at the
+    ground's peak velocity, M (A Omega)^2 / 2 (M: every mass of Table A.2, the four support frames'
+    M_top + M_bottom each)."""
+    m, ex = params.inertias, params.excitation
+    upper = m.m_r + m.m_b + m.m_m
+    total = 4 * (m.M_top + m.M_bottom) + upper
+    return upper * params.g * params.lengths.R_0 + 0.5 * total * (ex.A * ex.Omega) ** 2
+
+
+def default_max_kinetic_energy(params: CraneParameters) -> float:
+    """`--max-kinetic-energy`'s default [J]: KINETIC_ENERGY_GUARD times `kinetic_energy_scale`."""
+    return KINETIC_ENERGY_GUARD * kinetic_energy_scale(params)
+
 
 @dataclass(frozen=True)
 class Limits:

@@ -33,3 +33,24 @@ class AbortError(RunError):
     def __init__(self, node: str, step: int, reason: str) -> None:
         self.node, self.step, self.reason = node, step, reason
         super().__init__(f"run aborted at step {step}: {node}: {reason}")
+
+
+EXIT_BAD_INPUT = 2  # a setup error: the input is refused before anything runs
+EXIT_ABORTED = 3  # an aborted run, and a completed one that diverged
+EXIT_INTERRUPTED = 130  # SIGINT, as a shell reports it
+
+
+def failure(e: BaseException) -> tuple[int, str] | None:
+    """The exit status and the one-line message an entry point gives for `e`; None for an error
+    hybridlab did not raise on purpose (a bug: its traceback is the report)."""
+    if isinstance(e, ConfigError):
+        return EXIT_BAD_INPUT, f"hybridlab: error: {e}"
+    if isinstance(e, AbortError):
+        return EXIT_ABORTED, f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}"
+    if isinstance(e, HybridlabError):
+        return EXIT_ABORTED, f"hybridlab: run failed: {e}"
+    if isinstance(e, KeyboardInterrupt):
+        return EXIT_INTERRUPTED, "hybridlab: interrupted"
+    if isinstance(e, OSError):
+        return EXIT_BAD_INPUT, f"hybridlab: error: {e.strerror or e}: {e.filename or ''}".rstrip(": ")
+    return None

@@ -166,7 +166,9 @@ def test_help_gives_units_choices_environment_and_version(capsys: pytest.Capture
     code, out, _ = in_process(capsys, "--help")
     assert code == 0
     source = "".join(
-        f.read_text() for d in ("hybridlab", "nodes", "interface", "recorder") for f in Path(d).glob("*.py")
+        f.read_text()
+        for d in ("hybridlab", "cli", "config", "nodes", "interface", "recorder", "view")
+        for f in Path(d).rglob("*.py")
     )
     named = set(re.findall(r"HYBRIDLAB_[A-Z_]+[A-Z]", source)) | {
         f"{v}_FILE" for v in ("HYBRIDLAB_ZENOH_USER", "HYBRIDLAB_ZENOH_PASSWORD")

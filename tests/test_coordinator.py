@@ -16,6 +16,7 @@ from hybridlab.config.run import RunConfig
 from hybridlab.errors import AbortError, RunError
 from hybridlab.nodes.runtime.inprocess import run_inprocess
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import trajectory_from_recording
 
@@ -34,7 +35,7 @@ def test_a_non_finite_state_names_its_role_once_at_the_step_it_could_not_compute
     assert m, str(inproc.value)
     step = int(m.group(1))
     with pytest.raises(AbortError) as e:
-        launch(config, tmp_path)
+        launch(config, tmp_path, recorder=recorder_command)
     assert (e.value.node, e.value.step, e.value.reason) == ("physical", step, "the state became non-finite")
     # the recording holds the states before it, all finite
     traj = trajectory_from_recording(read_run(tmp_path / config.run_id / "run.mcap"))

@@ -20,12 +20,13 @@ from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
 from hybridlab.nodes.runtime.inprocess import run_inprocess
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 
 
 @pytest.mark.parametrize("system", ["HS1", "RS", "HS3"])
 def test_distributed_run_equals_the_inprocess_lockstep_run_bit_for_bit(system: str, tmp_path: Path) -> None:
     cfg = RunConfig(run_id=f"bits-{system}-{os.getpid()}", system=system, duration=0.05, dt_out=0.01)
-    res = launch(cfg, tmp_path)
+    res = launch(cfg, tmp_path, recorder=recorder_command)
     ref = run_inprocess(cfg)
     assert set(res.exit_codes.values()) == {0}
     assert set(res.trajectory.states) == set(ref.states)
@@ -238,7 +239,7 @@ def test_two_runs_of_one_config_give_identical_payload_sequences(tmp_path: Path)
     cfg = RunConfig(run_id=f"twice-{os.getpid()}", system="HS3", duration=0.1)
     payloads = []
     for i in range(2):
-        res = launch(cfg, tmp_path / str(i))
+        res = launch(cfg, tmp_path / str(i), recorder=recorder_command)
         rec = read_run(res.run_dir / "run.mcap")
         payloads.append(
             {
@@ -264,7 +265,7 @@ def test_the_peer_mesh_over_unix_sockets_is_the_same_run(
     tempfile.tempdir = None  # re-read TMPDIR
     try:
         cfg = RunConfig(run_id=f"unix-{os.getpid()}", system="HS1", duration=0.05, dt_out=0.01)
-        res = launch(cfg, tmp_path / "runs", record=False)
+        res = launch(cfg, tmp_path / "runs")
     finally:
         tempfile.tempdir = None
     ref = run_inprocess(cfg)
@@ -274,4 +275,4 @@ def test_the_peer_mesh_over_unix_sockets_is_the_same_run(
     assert not list(tmp_path.glob("hybridlab-*")), "the socket directory is left behind"
     monkeypatch.setenv("HYBRIDLAB_MESH", "udp")
     with pytest.raises(ConfigError, match="HYBRIDLAB_MESH='udp' \\(expected tcp or unix\\)"):
-        launch(cfg, tmp_path / "runs2", record=False)
+        launch(cfg, tmp_path / "runs2")

@@ -22,6 +22,7 @@ from hybridlab.interface import messages as msg
 from hybridlab.interface.transport import declare_publisher, zenoh_config
 from hybridlab.nodes.runtime.inprocess import run_inprocess
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 
 
 @pytest.mark.parametrize("fault", ["repeated", "garbage"])
@@ -83,7 +84,7 @@ def test_two_runs_at_once_never_see_each_other(tmp_path: Path) -> None:
 
     def go(i: int) -> None:
         try:
-            results[i] = launch(configs[i], tmp_path / str(i))
+            results[i] = launch(configs[i], tmp_path / str(i), recorder=recorder_command)
         except BaseException as e:  # reported below
             results[i] = e
 
@@ -107,7 +108,7 @@ def test_a_lab_interlock_stops_the_run_with_its_reason_recorded(tmp_path: Path) 
 
     cfg = RunConfig(run_id=f"limit-{os.getpid()}", system="HS1", duration=5.0, limits=Limits(stroke_m=0.002))
     with pytest.raises(AbortError) as e:
-        launch(cfg, tmp_path)
+        launch(cfg, tmp_path, recorder=recorder_command)
     assert e.value.node == "actuator" and "interlock: stroke of base." in e.value.reason
     rec = read_run(tmp_path / cfg.run_id / "run.mcap")
     abort = rec.metadata["abort"]

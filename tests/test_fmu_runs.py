@@ -24,6 +24,7 @@ from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.nodes.roles.fmu import resolve_run
 from hybridlab.nodes.runtime.inprocess import run_inprocess
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import substitute
 
@@ -52,7 +53,7 @@ def test_a_linear_run_with_the_specimen_fmu_matches_the_built_in_and_the_closed_
         run_id=f"fmu-lin-{os.getpid()}", system="linear", structure=SDOF, duration=8.0, dt_out=0.01
     )
     cfg = resolve_run(built_in.with_changes(specimen=specimen_of(SDOF, fmu_dir)))
-    res = launch(cfg, tmp_path)
+    res = launch(cfg, tmp_path, recorder=recorder_command)
     assert set(res.exit_codes.values()) == {0}
     ref, fmu_inprocess = run_inprocess(built_in), run_inprocess(cfg)
     for role, states in fmu_inprocess.states.items():  # the distributed run is the in-process one
@@ -102,7 +103,7 @@ def test_hs1_with_the_servo_fmu_is_the_built_in_servo_hydraulic_run_bit_for_bit(
         lab=Lab(default=ChannelLab(actuator="servo-hydraulic")),
     )
     cfg = resolve_run(built_in.with_changes(lab=Lab(default=ChannelLab(actuator="fmu", fmu=servo))))
-    res = launch(cfg, tmp_path)
+    res = launch(cfg, tmp_path, recorder=recorder_command)
     assert set(res.exit_codes.values()) == {0}
     ref = run_inprocess(built_in)
     for role, states in ref.states.items():

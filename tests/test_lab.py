@@ -26,6 +26,7 @@ from hybridlab.nodes.roles.actuator import ActuatorNode
 from hybridlab.nodes.roles.compensation import AdaptiveTimeSeries
 from hybridlab.nodes.roles.sensors import Butterworth2, read
 from hybridlab.nodes.runtime.inprocess import run_inprocess
+from hybridlab.recorder.process import command as recorder_command
 
 AMP, OMEGA, DT = 1e-3, 2.0, 1e-3
 
@@ -254,7 +255,7 @@ def test_a_noisy_distributed_run_is_reproducible_from_its_seed(tmp_path: Path) -
         cfg = RunConfig(
             run_id=f"noise-{os.getpid()}", system="HS1", duration=0.1, lab=replace(lab, seed=seed)
         )
-        res = launch(cfg, tmp_path / str(i))
+        res = launch(cfg, tmp_path / str(i), recorder=recorder_command)
         assert set(res.exit_codes.values()) == {0}
         rec = read_run(res.run_dir / "run.mcap")
         payloads.append(

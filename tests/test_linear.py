@@ -23,6 +23,7 @@ from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import Actuator
 from hybridlab.mechanics.systems import system_of
 from hybridlab.nodes.runtime.inprocess import run_inprocess
+from hybridlab.recorder.process import command as recorder_command
 
 ACT = Actuator()
 SDOF = LinearStructure(c_C=(4.0,), c_P=0.5, m_P=0.2, Omega=11.0)  # near resonance, an inertial specimen
@@ -301,7 +302,7 @@ def test_distributed_linear_run_equals_the_inprocess_run_bit_for_bit(tmp_path: P
     from hybridlab.nodes.runtime.launcher import launch
 
     cfg = config(CHAIN.with_changes(x0=(0.01, 0.0)), 0.5).with_changes(run_id=f"lin-bits-{os.getpid()}")
-    res = launch(cfg, tmp_path)
+    res = launch(cfg, tmp_path, recorder=recorder_command)
     ref = run_inprocess(cfg)
     assert set(res.exit_codes.values()) == {0}
     assert set(res.trajectory.states) == set(ref.states)

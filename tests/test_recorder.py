@@ -1,7 +1,7 @@
 """The MCAP recorder, its reader/salvage and replay, on real runs over zenoh on loopback.
 
 Topology of these tests: a zenoh router process; the run's processes are its clients
-(`launch(config, tmp, connect=[router])`) and so is the recorder (a thread calling `record`, or a
+(`launch(..., connect=[router], recorder=...)`) and so is the recorder (a thread calling `record`, or a
 `hybridlab record` process for the SIGKILL test). Every wait is bounded; processes are ended by their
 process group id.
 """
@@ -18,14 +18,16 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 import zenoh
 from mcap.reader import make_reader
 
+from hybridlab.analysis.summary import summarise
 from hybridlab.cli import main
-from hybridlab.cli.run_command import summary
+from hybridlab.cli.summary_text import summary_text
 from hybridlab.config.plan import plan_of
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError, RunError
@@ -34,6 +36,7 @@ from hybridlab.interface import messages as m
 from hybridlab.interface.schema import schema
 from hybridlab.interface.transport import declare_publisher, free_tcp_endpoint, wait_matching, zenoh_config
 from hybridlab.nodes.runtime.launcher import LaunchResult, launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run, recover
 from hybridlab.recorder.recorder import RecordStats, record
 from hybridlab.recorder.replay import publish, step_signals, substitute, trajectory_from_recording
@@ -96,7 +99,7 @@ def live(router: str, tmp_path_factory: pytest.TempPathFactory) -> Live:
     path = tmp / "run.mcap"
     rec = _Recorder(zenoh_config(mode="client", connect=[router]), config.run_id, path, config.to_json())
     try:
-        result = launch(config, tmp, connect=[router])
+        result = launch(config, tmp, connect=[router], recorder=recorder_command)
     finally:
         stats = rec.join()
     return Live(config, result, stats, path)
@@ -184,7 +187,7 @@ def test_replay_reproduces_the_live_run_and_its_error_norms_exactly(
     # the replay from the other recorder's file: the same messages, so the same digits
     signals = step_signals(read_run(live.result.run_dir / "run.mcap"))
     assert set(signals) == {"base"} and signals["base"][0].shape == (live.config.steps + 1, 3)
-    live_summary = summary(live.config, ref, signals)
+    live_summary = summary_of(live.config, ref, signals)
     timeless = [ln for ln in live_summary.splitlines() if not ln.startswith(("wall", "real"))]
     assert len(timeless) > 5
     for line in timeless:  # steps, the difference to the monolithic run, every norm and criterion
@@ -195,7 +198,7 @@ def test_replay_reproduces_the_live_run_and_its_error_norms_exactly(
         values = [float(v) for v in row.split()[2:]]
         assert len(values) == 6 and all(np.isfinite(values)), row
         assert 0 < values[0] < 50, row  # J1: the PI actuator lags by milliseconds
-    assert "n/a" in _criteria_table(summary(live.config, ref, {}))[1]  # no per-step signals: no J1-J3, TI
+    assert "n/a" in _criteria_table(summary_of(live.config, ref, {}))[1]  # no per-step signals: no J1-J3, TI
 
 
 def _criteria_table(text: str) -> list[str]:
@@ -219,7 +222,7 @@ def test_the_view_shows_the_summarys_tracking_criteria(live: Live, tmp_path: Pat
     assert text, "the view has no criteria document"
     rows = [ln.split("|") for ln in text.splitlines() if ln.startswith("| base")]
     shown = {cells[1].split()[1]: [c.strip() for c in cells[2:6]] for cells in rows}  # channel -> values
-    table = _criteria_table(summary(live.config, trajectory_from_recording(read_run(live.path))))
+    table = _criteria_table(summary_of(live.config, trajectory_from_recording(read_run(live.path))))
     assert len(shown) == 3 and len(table) == 4
     for row in table[1:]:  # J1, J2, J3 and TI, the same digits
         name, cells = row.split()[0], row.split()[2:]
@@ -349,7 +352,7 @@ def test_a_recorder_killed_mid_run_is_recovered(router: str, tmp_path: Path) -> 
 
     try:
         _wait_until_recording(proc)
-        res = launch(config, tmp_path, connect=[router], progress=kill_half_way)
+        res = launch(config, tmp_path, connect=[router], progress=kill_half_way, recorder=recorder_command)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
@@ -509,3 +512,8 @@ def test_a_slow_disk_loses_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     assert stats.reason == "done" and stats.gaps == 0 and stats.written == n + 2
     steps = [x.step for x in read_run(tmp_path / "slow.mcap").on(str(cmd.key_expr))]
     assert steps == list(range(n))
+
+
+def summary_of(*args: Any) -> str:
+    """The text `hybridlab run` prints for a run (`summarise`, then `summary_text`)."""
+    return summary_text(summarise(*args))

@@ -26,6 +26,7 @@ from hybridlab.config.lab import ChannelLab, Lab
 from hybridlab.config.plan import plan_of
 from hybridlab.config.run import Limits, RunConfig
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import lockstep_digest, substitute, trajectory_from_recording
 
@@ -97,7 +98,7 @@ def interlocked(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from hybridlab.errors import AbortError
 
     with pytest.raises(AbortError, match="interlock: stroke"):
-        launch(config, tmp)
+        launch(config, tmp, recorder=recorder_command)
     return tmp / config.run_id / "run.mcap"
 
 
@@ -207,7 +208,7 @@ def test_a_noisy_run_repeats_every_lockstep_payload(tmp_path: Path) -> None:
     config = RunConfig(run_id=f"noisy-{os.getpid()}", system="HS1", duration=0.3, lab=lab)
     digests, sizes = [], []
     for i in range(2):
-        res = launch(config, tmp_path / str(i))
+        res = launch(config, tmp_path / str(i), recorder=recorder_command)
         rec = read_run(res.run_dir / "run.mcap")
         digests.append(lockstep_digest(rec))
         sizes.append((res.run_dir / "run.mcap").read_bytes())
@@ -215,7 +216,7 @@ def test_a_noisy_run_repeats_every_lockstep_payload(tmp_path: Path) -> None:
     assert digests[0] == digests[1] and digests[0][1] == n_signals * 301 + len(ROLES) * 31
     assert sizes[0] != sizes[1]  # log and publish times, Hello's session ids, Done's wall time
     other = RunConfig(run_id=config.run_id, system="HS1", duration=0.3, lab=Lab(default=lab.default, seed=8))
-    res = launch(other, tmp_path / "other")
+    res = launch(other, tmp_path / "other", recorder=recorder_command)
     assert lockstep_digest(read_run(res.run_dir / "run.mcap")) != digests[0]
 
 
@@ -223,7 +224,7 @@ def test_replay_of_a_complete_run_prints_its_digest_and_exits_0(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     config = RunConfig(run_id=f"whole-{os.getpid()}", system="HS1", duration=0.2)
-    res = launch(config, tmp_path)
+    res = launch(config, tmp_path, recorder=recorder_command)
     code, out = _replay(res.run_dir / "run.mcap", capsys)
     assert code == 0 and "partial" not in out, out
     assert re.search(r"^recording: \d+ lockstep messages, payload SHA-256 [0-9a-f]{64}$", out, re.M)

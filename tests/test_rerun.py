@@ -26,6 +26,7 @@ from hybridlab.mechanics.generated import body_cabin_boom
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.systems import load_system
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import trajectory_from_recording
 from hybridlab.view.rerun_geometry import boom_points, crane_geometry
@@ -104,7 +105,7 @@ def read_rrd(path: Path) -> Rrd:
 def run(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Run:
     tmp = tmp_path_factory.mktemp(request.param)
     config = RunConfig(run_id=f"view-{request.param}", system=request.param, duration=DURATION)
-    res = launch(config, tmp)
+    res = launch(config, tmp, recorder=recorder_command)
     mcap = res.run_dir / "run.mcap"
     assert mcap.exists(), "the launcher recorded no run.mcap"
     rrd = tmp / "view.rrd"

@@ -11,16 +11,12 @@ from pathlib import Path
 
 import pytest
 
+from hybridlab.analysis.summary import divergence, summarise
 from hybridlab.cli import build_parser, main
-from hybridlab.cli.run_command import (
-    config_from_args,
-    default_max_kinetic_energy,
-    divergence,
-    kinetic_energy_scale,
-    summarise,
-)
+from hybridlab.cli.run_command import config_from_args
+from hybridlab.cli.summary_text import summary_text
 from hybridlab.config.lab import ChannelLab, Lab
-from hybridlab.config.run import Limits, RunConfig
+from hybridlab.config.run import Limits, RunConfig, default_max_kinetic_energy, kinetic_energy_scale
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.nodes.runtime.inprocess import run_inprocess
 
@@ -78,14 +74,14 @@ def test_the_summary_labels_the_monolithic_column_and_explains_x() -> None:
     lab = Lab(default=ChannelLab(actuator="servo-hydraulic"))
     config = RunConfig(run_id="servo", system="HS1", duration=0.5, lab=lab)
     result = summarise(config, run_inprocess(config))
-    text = result.text
+    text = summary_text(result)
     assert "monolithic: the paper's best case, its PI + spring-mass-damper actuator" in text
     assert "the run's actuator is servo-hydraulic" in text and not result.diverged
     line = next(ln for ln in text.splitlines() if "are relative to the pose x" in ln)
     level, motion = (float(x) for x in re.findall(r"RMS (\S+) m", line))
     assert 0.99 < level < 1.01 and motion < 1e-2 and "times apart" in line
     ideal = RunConfig(run_id="ideal", system="HS1", duration=0.5)
-    assert "monolithic: the paper's best case" not in summarise(ideal, run_inprocess(ideal)).text
+    assert "monolithic: the paper's best case" not in summary_text(summarise(ideal, run_inprocess(ideal)))
 
 
 def test_a_linear_run_uses_omega_and_says_when_it_has_not_settled(

@@ -15,11 +15,11 @@ import os
 import shutil
 import signal
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 from hybridlab.analysis.trajectory import Trajectory
 from hybridlab.config.plan import plan_of
@@ -31,6 +31,7 @@ from hybridlab.interface.transport import (
     unix_endpoint,
     zenoh_config,
 )
+from hybridlab.nodes.runtime import role as role_process
 from hybridlab.nodes.runtime import warmup
 from hybridlab.nodes.runtime.coordinator import Batches, Progress, Samples, Status, run_coordinator
 from hybridlab.nodes.runtime.shell import NODE_CPUS_ENV
@@ -45,46 +46,20 @@ DONE_GRACE = 60.0
 MESH_ENV = "HYBRIDLAB_MESH"
 
 
+class RecorderCommand(Protocol):
+    """The argv of the process that records run `run_id` to `path` (`hybridlab.recorder.process.command`:
+    the recorder sits above this layer, so the caller hands it in)."""
+
+    def __call__(
+        self, run_id: str, path: Path, config_path: Path, *, listen: list[str], connect: list[str], mode: str
+    ) -> list[str]: ...
+
+
 @dataclass(frozen=True)
 class LaunchResult:
     trajectory: Trajectory
     run_dir: Path
     exit_codes: dict[str, int]
-
-
-def node_command(
-    role: str, config_path: Path, *, listen: list[str], connect: list[str], mode: str
-) -> list[str]:
-    cmd = [sys.executable, "-m", "hybridlab.cli", "node", role, "--config", str(config_path), "--mode", mode]
-    for e in listen:
-        cmd += ["--listen", e]
-    for e in connect:
-        cmd += ["--connect", e]
-    return cmd
-
-
-def recorder_command(
-    run_id: str, path: Path, config_path: Path, *, listen: list[str], connect: list[str], mode: str
-) -> list[str]:
-    cmd = [
-        sys.executable,
-        "-m",
-        "hybridlab.cli",
-        "record",
-        "--run-id",
-        run_id,
-        "--out",
-        str(path),
-        "--config",
-        str(config_path),
-        "--mode",
-        mode,
-    ]
-    for e in listen:
-        cmd += ["--listen", e]
-    for e in connect:
-        cmd += ["--connect", e]
-    return cmd
 
 
 def launch(
@@ -93,12 +68,13 @@ def launch(
     *,
     connect: list[str] | None = None,
     progress: Progress | None = None,
-    record: bool = True,
+    recorder: RecorderCommand | None = None,
     on_samples: Samples | None = None,
     on_batch: Batches | None = None,
     status: Status | None = None,
 ) -> LaunchResult:
-    """Start every role of `config` as a process (and the MCAP recorder, writing run_dir/run.mcap),
+    """Start every role of `config` as a process (and, given its `recorder` command, the MCAP recorder
+    writing run_dir/run.mcap),
     coordinate the run, and end every process. The run's equations are compiled here first if numba's
     cache does not hold them yet (`hybridlab.nodes.runtime.warmup`), so the roles only load them; `status`
     hears what the launch waits for (compiling, roles starting)."""
@@ -112,7 +88,7 @@ def launch(
     config_path = run_dir / "config.json"
     config.save(config_path)
     roles = plan_of(config.system).roles
-    procs = (*roles, "recorder") if record else roles
+    procs = (*roles, "recorder") if recorder is not None else roles
     sockets: str | None = None
     endpoints: dict[str, tuple[list[str], list[str]]]  # process -> (listen, connect)
     if connect:
@@ -146,11 +122,12 @@ def launch(
             lst, con = endpoints[r]
             logs[r] = open(run_dir / f"{r}.log", "wb")  # noqa: SIM115 - closed in finally
             if r == "recorder":
-                command = recorder_command(
+                assert recorder is not None
+                command = recorder(
                     config.run_id, run_dir / "run.mcap", config_path, listen=lst, connect=con, mode=mode
                 )
             else:
-                command = node_command(r, config_path, listen=lst, connect=con, mode=mode)
+                command = role_process.command(r, config_path, listen=lst, connect=con, mode=mode)
             children[r] = subprocess.Popen(
                 command,
                 stdin=subprocess.DEVNULL,
@@ -186,7 +163,7 @@ def launch(
             progress=progress,
             external=external,
             on_abort=on_abort,
-            listeners=("recorder",) if record else (),
+            listeners=("recorder",) if recorder is not None else (),
             on_samples=on_samples,
             on_batch=on_batch,
             status=status,
