@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, newton
 
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.linear import LinearStructure
@@ -209,8 +209,6 @@ def pole_near(structure: LinearStructure, tau: float, guess: complex, G0: Transf
     """The pole of the hybrid loop with delay tau [s] nearest `guess` (secant iteration on
     `characteristic`): its real part is the growth rate [1/s] of that mode, its imaginary part the
     frequency [rad/s]."""
-    from scipy.optimize import newton
-
     def f(s: complex) -> complex:
         return complex(characteristic(structure, np.asarray(s), tau, G0))
 

@@ -32,6 +32,8 @@ def add_parser(sub: Any) -> None:
 
 def compile_solver(system: str) -> None:
     """Compile (or load) the monolithic solver for `system` and RS: a short solve of each."""
+    # lazy: this module builds `hybridlab compile`'s parser for every command, and runs alone in the
+    # process `hybridlab run` spawns to compile the solver
     from hybridlab.analysis.monolithic import SolverOptions, simulate
     from hybridlab.config.run import RunConfig
 
@@ -42,6 +44,7 @@ def compile_solver(system: str) -> None:
 
 
 def compile_command(args: argparse.Namespace) -> int:
+    # lazy: this module builds `hybridlab compile`'s parser for every command
     from hybridlab.config.run import RunConfig
     from hybridlab.nodes.runtime.warmup import compile_run
 

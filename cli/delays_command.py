@@ -6,9 +6,13 @@ from __future__ import annotations
 import argparse
 import time
 
+from hybridlab.cli.lab_args import lab_from_args
+from hybridlab.cli.run_command import structure_from_args
 from hybridlab.config.lab import COMPENSATORS
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
+from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.studies.delay_study import LINEAR_ERRORS, save, study, table
 
 NORMS = ("E_s^WS", "E_E^WS")
 
@@ -26,11 +30,6 @@ def _delays(spec: str) -> list[float]:
 
 
 def delays_command(args: argparse.Namespace) -> int:
-    from hybridlab.cli.lab_args import lab_from_args
-    from hybridlab.cli.run_command import structure_from_args
-    from hybridlab.mechanics.parameters import CraneParameters
-    from hybridlab.studies.delay_study import LINEAR_ERRORS, save, study, table
-
     delays = _delays(args.delays)
     comps = tuple(c.strip() for c in args.compensations.split(",") if c.strip())
     bad = [c for c in comps if c not in COMPENSATORS]

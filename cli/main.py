@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -10,7 +11,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from hybridlab import __version__
+from hybridlab.cli.compile_command import add_parser as add_compile_parser
 from hybridlab.cli.lab_args import add_lab_args
+from hybridlab.cli.record_command import add_parsers as add_record_parsers
+from hybridlab.cli.view_command import add_parser as add_view_parser
 from hybridlab.errors import EXIT_BAD_INPUT, ConfigError, failure
 from hybridlab.nodes.runtime import role as role_process
 
@@ -339,16 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--readers", default="", help="users of --users-file allowed only to subscribe to hybridlab/**"
     )
 
-    from hybridlab.cli.record_command import add_parsers as add_record_parsers
-
     add_record_parsers(sub)  # record, recover, replay
-
-    from hybridlab.cli.view_command import add_parser as add_view_parser
-
     add_view_parser(sub)  # view
-
-    from hybridlab.cli.compile_command import add_parser as add_compile_parser
-
     add_compile_parser(sub)  # compile
 
     d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
@@ -387,7 +383,7 @@ def _preflight(args: argparse.Namespace) -> None:
     """Refuse, before anything starts, the input the parser alone cannot judge: files and directories
     that cannot be written or read, flags that only make sense with another, the live view's target, the
     CPUs of HYBRIDLAB_NODE_CPUS; and fill in the by-hand peer mesh's endpoints. ConfigError listing all."""
-    from hybridlab.cli import preflight
+    from hybridlab.cli import preflight  # lazy: its checks import zenoh, needed only by some commands
 
     problems = preflight.problems(args)
     if problems:
@@ -414,46 +410,34 @@ def main(argv: Sequence[str] | None = None) -> int:
         return known[0]
 
 
+#: each command's function, "module:function": a command's module is imported only when it runs, so
+#: `hybridlab --help` and the light commands do not load numba, zenoh, Dask or Rerun
+COMMANDS = {
+    "simulate": "hybridlab.cli.commands:simulate_command",
+    "modes": "hybridlab.cli.commands:modes_command",
+    "sweep": "hybridlab.cli.sweep_command:sweep_command",
+    "run": "hybridlab.cli.run_command:run_command",
+    "node": "hybridlab.nodes.runtime.role:run",
+    "router": "hybridlab.cli.run_command:router_command",
+    "record": "hybridlab.cli.record_command:record_command",
+    "recover": "hybridlab.cli.record_command:recover_command",
+    "replay": "hybridlab.cli.record_command:replay_command",
+    "delays": "hybridlab.cli.delays_command:delays_command",
+    "view": "hybridlab.cli.view_command:view_command",
+    "compile": "hybridlab.cli.compile_command:compile_command",
+    "derive": "hybridlab.cli.main:derive_command",
+}
+
+
 def _dispatch(args: argparse.Namespace) -> int:
-    if args.command == "simulate":
-        from hybridlab.cli.commands import simulate_command
+    module, function = COMMANDS[args.command].split(":")
+    command: Callable[[argparse.Namespace], int] = getattr(importlib.import_module(module), function)
+    return command(args)
 
-        return simulate_command(args)
-    if args.command == "modes":
-        from hybridlab.cli.commands import modes_command
 
-        return modes_command(args)
-    if args.command == "sweep":
-        from hybridlab.cli.sweep_command import sweep_command
-
-        return sweep_command(args)
-    if args.command in ("run", "node", "router"):
-        from hybridlab.cli import run_command as rc
-
-        return {"run": rc.run_command, "node": role_process.run, "router": rc.router_command}[args.command](
-            args
-        )
-    if args.command in ("record", "recover", "replay"):
-        from hybridlab.cli import record_command as rec
-
-        return {
-            "record": rec.record_command,
-            "recover": rec.recover_command,
-            "replay": rec.replay_command,
-        }[args.command](args)
-    if args.command == "delays":
-        from hybridlab.cli.delays_command import delays_command
-
-        return delays_command(args)
-    if args.command == "view":
-        from hybridlab.cli.view_command import view_command
-
-        return view_command(args)
-    if args.command == "compile":
-        from hybridlab.cli.compile_command import compile_command
-
-        return compile_command(args)
-    from hybridlab.mechanics.derive import main as derive_main
+def derive_command(args: argparse.Namespace) -> int:
+    """`hybridlab derive`: the equations re-derived with sympy and the generated code rewritten."""
+    from hybridlab.mechanics.derive import main as derive_main  # lazy: imports sympy
 
     return derive_main(["--out", str(args.out)] if args.out else [])
 

@@ -88,7 +88,7 @@ def _rerun_target(target: str) -> list[str]:
 
 def _node_cpus() -> list[str]:
     """HYBRIDLAB_NODE_CPUS names CPUs this process may run on (or is off)."""
-    from hybridlab.nodes.runtime.shell import NODE_CPUS_ENV
+    from hybridlab.nodes.runtime.shell import NODE_CPUS_ENV  # lazy: the shell imports zenoh
 
     text = os.environ.get(NODE_CPUS_ENV)
     if text is None or text.strip().lower() in ("", "off"):
@@ -113,7 +113,7 @@ def default_endpoints(args: argparse.Namespace) -> None:
         return
     if args.command == "replay" and not args.publish:
         return
-    from hybridlab.interface.transport import default_peer_endpoints
+    from hybridlab.interface.transport import default_peer_endpoints  # lazy: imports zenoh
 
     process = {"node": getattr(args, "role", ""), "record": "recorder", "replay": "replay"}[args.command]
     args.listen, args.connect = default_peer_endpoints(process)
@@ -128,6 +128,6 @@ def check_router(args: argparse.Namespace) -> None:
     else:
         return
     if connect:
-        from hybridlab.interface.transport import check_router as check
+        from hybridlab.interface.transport import check_router as check  # lazy: imports zenoh
 
         check(connect, publishes=True)

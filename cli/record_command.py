@@ -8,21 +8,25 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hybridlab.errors import EXIT_ABORTED
+
+if TYPE_CHECKING:
+    import zenoh
 
 EXIT_MISMATCH = 1
 
 
-def _zenoh_conf(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from hybridlab.interface.transport import zenoh_config
+def _zenoh_conf(args: argparse.Namespace) -> zenoh.Config:
+    from hybridlab.interface.transport import zenoh_config  # lazy: imports zenoh
 
     return zenoh_config(mode=args.mode, listen=args.listen, connect=args.connect)
 
 
 def record_command(args: argparse.Namespace) -> int:
     """Record one run until it ends (every role Done, or Abort), SIGINT/SIGTERM, or --timeout of silence."""
-    from hybridlab.recorder import process
+    from hybridlab.recorder import process  # lazy: the parser of every command is built from this module
 
     return process.main(
         _zenoh_conf(args),
@@ -36,6 +40,7 @@ def record_command(args: argparse.Namespace) -> int:
 
 def recover_command(args: argparse.Namespace) -> int:
     """Rewrite a recording without summary (a killed recorder) into a complete file."""
+    # lazy: the parser of every command is built from this module
     from hybridlab.recorder.reader import recover
 
     st = recover(args.file, args.out)
@@ -56,12 +61,13 @@ def replay_command(args: argparse.Namespace) -> int:
 
     A partial recording (aborted run, salvaged file) is analysed as far as it goes, with a line saying
     what is missing. The summary's exit status is the live run's: 3 for an aborted or diverged run."""
+    # lazy: the parser of every command is built from this module
     from hybridlab.recorder.reader import read_run
 
     rec = read_run(args.file)
     salvaged = f" (no summary: read its {rec.chunks} complete chunks)" if rec.recovered else ""
     if args.publish:
-        from hybridlab.recorder.replay import publish
+        from hybridlab.recorder.replay import publish  # lazy: as read_run
 
         st = publish(rec, _zenoh_conf(args), speed=args.speed, wait=args.wait)
         if not st.matched:
@@ -74,11 +80,12 @@ def replay_command(args: argparse.Namespace) -> int:
         print(f"published {st.messages} messages on {st.keys} keys in {st.seconds:.2f} s{salvaged}")
         return 0
     if args.substitute:
-        from hybridlab.recorder.replay import substitute
+        from hybridlab.recorder.replay import substitute  # lazy: as read_run
 
         report = substitute(rec, args.substitute)
         print(report.line() + salvaged)
         return 0 if report.matches else EXIT_MISMATCH
+    # lazy: the parser of every command is built from this module
     from hybridlab.analysis.summary import summarise
     from hybridlab.cli.summary_text import summary_text
     from hybridlab.recorder.replay import lockstep_digest, trajectory_from_recording

@@ -8,39 +8,42 @@ import signal
 import sys
 import threading
 import time
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+import zenoh
 
+from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.summary import summarise
+from hybridlab.cli.compile_command import compile_solver
+from hybridlab.cli.lab_args import lab_from_args
 from hybridlab.cli.summary_text import summary_text
-from hybridlab.config.run import RunConfig, default_max_kinetic_energy, new_run_id
+from hybridlab.config.fmu_mapping import FmuMapping
+from hybridlab.config.run import Limits, RunConfig, default_max_kinetic_energy, new_run_id
 from hybridlab.errors import EXIT_ABORTED, AbortError, ConfigError
+from hybridlab.interface.transport import Security, zenoh_config
 from hybridlab.jsonfile import read_json
+from hybridlab.mechanics.linear import LinearStructure
+from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.nodes.roles.fmu import resolve_run
+from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.nodes.runtime.warmup import is_compiled
 from hybridlab.recorder import process as recorder_process
 from hybridlab.recorder.step_times import file_step_times
 
 if TYPE_CHECKING:
     from hybridlab.analysis.monolithic import Solution
-    from hybridlab.config.fmu_mapping import FmuMapping
+    from hybridlab.view.rerun_live import LiveView
 
 DEFAULT_OMEGA = 1.75  # rad/s, the crane's ground frequency when --omega is not given
 
 
 def config_from_args(args: argparse.Namespace) -> RunConfig:
-    from hybridlab.cli.lab_args import lab_from_args
-    from hybridlab.config.run import Limits
-    from hybridlab.mechanics.parameters import CraneParameters
-
     omega = DEFAULT_OMEGA if args.omega is None else args.omega
     params = CraneParameters().with_excitation(A=args.amplitude, Omega=omega)
     structure = structure_from_args(args)
     if structure is not None and args.omega is not None:  # --omega drives the linear structure too
-        from dataclasses import replace
-
-        from hybridlab.mechanics.linear import LinearStructure
-
-        assert isinstance(structure, LinearStructure)
         structure = replace(structure, Omega=args.omega)
     energy = args.max_kinetic_energy
     if energy is None and structure is None:
@@ -77,7 +80,6 @@ def config_from_args(args: argparse.Namespace) -> RunConfig:
 
 def specimen_from_args(args: argparse.Namespace) -> FmuMapping | None:
     """The FMU mapping of `--specimen FILE` (its fmu path relative to the file's folder); None without."""
-    from hybridlab.config.fmu_mapping import FmuMapping
 
     path = getattr(args, "specimen", None)
     return FmuMapping.load(path, "--specimen") if path is not None else None
@@ -85,12 +87,10 @@ def specimen_from_args(args: argparse.Namespace) -> FmuMapping | None:
 
 def router_command(args: argparse.Namespace) -> int:
     """A zenoh router as a plain process (a Python session in router mode): the multi-machine topology."""
-    import zenoh
 
     stop = threading.Event()
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.set())
-    from hybridlab.interface.transport import Security, zenoh_config
 
     security = Security(
         users_file=args.users_file,
@@ -145,10 +145,8 @@ class _Bar:
             print(file=sys.stderr)
 
 
-def structure_from_args(args: argparse.Namespace) -> object:
+def structure_from_args(args: argparse.Namespace) -> LinearStructure | None:
     """The linear structure of `--system linear` (its defaults, or `--structure FILE`); None otherwise."""
-    from hybridlab.config.run import RunConfig
-    from hybridlab.mechanics.linear import LinearStructure
 
     path = getattr(args, "structure", None)
     if args.system != "linear":
@@ -169,12 +167,10 @@ class _References:
     def __init__(self, config: RunConfig) -> None:
         self.config = config
         self.compiler: multiprocessing.process.BaseProcess | None = None
-        from hybridlab.nodes.runtime.warmup import is_compiled
 
         if config.structure is None and not is_compiled(config):
             # A first run: the solver compiles in a process of its own, on the other CPU, while the
             # launcher compiles the lab roles; the thread below then only loads it.
-            from hybridlab.cli.compile_command import compile_solver
 
             self.compiler = multiprocessing.get_context("spawn").Process(
                 target=compile_solver, args=(config.system,), name="compile-solver", daemon=True
@@ -190,7 +186,6 @@ class _References:
             self.thread.start()
 
     def _solve(self) -> None:
-        from hybridlab.analysis.monolithic import SolverOptions, simulate
 
         c = self.config
         opts = SolverOptions(dt_out=c.dt_out)
@@ -215,8 +210,6 @@ class _References:
 
 
 def run_command(args: argparse.Namespace) -> int:
-    from hybridlab.nodes.roles.fmu import resolve_run
-    from hybridlab.nodes.runtime.launcher import launch
 
     config = resolve_run(config_from_args(args))  # every FMU checked against its modelDescription
     references = _References(config)
@@ -229,7 +222,7 @@ def run_command(args: argparse.Namespace) -> int:
     )
     live = None
     if args.rerun:
-        from hybridlab.view.rerun_live import LiveView
+        from hybridlab.view.rerun_live import LiveView  # lazy: imports Rerun, only with --rerun
 
         live = LiveView(config, args.rerun)
 
@@ -269,13 +262,10 @@ def run_command(args: argparse.Namespace) -> int:
     return 0
 
 
-def _close_live(live: object) -> None:
+def _close_live(live: LiveView | None) -> None:
     """Close the live view; if it was lost, one line says so (the run went on without it)."""
     if live is None:
         return
-    from hybridlab.view.rerun_live import LiveView
-
-    assert isinstance(live, LiveView)
     live.close()
     if live.lost is not None:
         print(f"hybridlab: live view lost ({live.lost}); the run went on without it", file=sys.stderr)

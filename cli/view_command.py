@@ -50,6 +50,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-ar
 
 def view_command(args: argparse.Namespace) -> int:
     """Build the view of one recording: save it (--save) or stream it to a spawned viewer."""
+    # lazy: this module builds `hybridlab view`'s parser for every command; the view imports Rerun
     from hybridlab.view.rerun_view import DEFAULT_SCALE, save_rrd, spawn_viewer
 
     scale = DEFAULT_SCALE if args.scale is None else args.scale

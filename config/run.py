@@ -16,10 +16,12 @@ from typing import Any
 
 from hybridlab.config.fmu_mapping import FmuMapping
 from hybridlab.config.lab import Lab
+from hybridlab.config.plan import plan_of
 from hybridlab.errors import ConfigError
+from hybridlab.interface.keys import validate_name
 from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import CraneParameters
-from hybridlab.mechanics.splits import SPLITS
+from hybridlab.mechanics.splits import SPLITS, get_split
 
 #: `hybridlab run`'s default divergence guard, in units of `kinetic_energy_scale`: 1,430 J for the
 #: paper's crane, 20 times the largest kinetic energy of RS at Omega = 1.75, 5.05, 7 and 10 over t = 300
@@ -156,8 +158,6 @@ class RunConfig:
             self.extrapolation not in (0, 1, 2) or isinstance(self.extrapolation, bool)
         ):
             problems.append(f"extrapolation = {self.extrapolation!r} must be 0, 1, 2 or null (the system's)")
-        from hybridlab.interface.keys import validate_name
-
         try:
             validate_name("run id", self.run_id)
         except ConfigError as e:
@@ -179,8 +179,6 @@ class RunConfig:
         swings excite the boom (paper-notes N13)."""
         if self.extrapolation is not None:
             return self.extrapolation
-        from hybridlab.mechanics.splits import get_split
-
         return 0 if len(get_split(self.system).cuts) > 1 and self.dt > 1e-3 * (1 + 1e-9) else 1
 
     def substeps(self) -> int:
@@ -288,8 +286,6 @@ def _build(cls: Any, data: Any, where: str, problems: list[str]) -> Any:
 def _lab_problems(config: RunConfig) -> list[str]:
     """What the lab settings get wrong for this run: channels of joints it does not cut, filters
     beyond the sampling rate's Nyquist frequency."""
-    from hybridlab.mechanics.splits import get_split
-
     lab, out = config.lab, []
     cuts = {c.joint for c in get_split(config.system).cuts}
     for joint in sorted(lab.joints() - cuts):
@@ -313,8 +309,6 @@ def _lab_problems(config: RunConfig) -> list[str]:
 def _specimen_problems(config: RunConfig) -> list[str]:
     """What the specimen's mapping gets wrong about this run's physical role (no FMU opened here: that is
     `hybridlab.nodes.roles.fmu.resolve`, before the run starts)."""
-    from hybridlab.config.plan import plan_of
-
     spec = config.specimen
     if not isinstance(spec, FmuMapping):
         return [f"specimen = {spec!r} must be an FMU mapping {{fmu, inputs, outputs, parameters}}"]

@@ -27,7 +27,8 @@ from typing import Any, Literal
 import numpy as np
 
 from hybridlab.errors import ConfigError
-from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.actuator import initial_state as actuator_initial_state
+from hybridlab.mechanics.parameters import CONSTRAINT_RATE, CraneParameters
 from hybridlab.mechanics.splits import LINEAR, Split
 
 JOINT = "base"  # the specimen's base; the wire names interface rows base or boom (N15)
@@ -181,7 +182,7 @@ class LinearEquations:
         out[0], out[3] = x_c, v_c
         out[6], out[9] = x_p, v_p
         out[12] = p[9] * x_p + p[8] * v_p
-        from hybridlab.mechanics import linear_kernels as lk
+        from hybridlab.mechanics import linear_kernels as lk  # lazy: numba kernels, for linear runs only
 
         tc, uc = lk.energy_C(y[:n], y[nq : nq + n], p)
         tp, up = lk.energy_P(x_p, v_p, p)
@@ -238,8 +239,6 @@ class LinearSystem:
     def parameter_vector(self, params: CraneParameters, *, A: float | None = None) -> np.ndarray:
         """p in the order of PARAMETERS: the structure, then the actuator of `params` (Table A.4) and
         the constraint rate of a driven port (paper-notes N9). `A` overrides the excitation amplitude."""
-        from hybridlab.mechanics.systems import CONSTRAINT_RATE
-
         s = self.structure
         pad = (0.0,) * (2 - s.n)
         a = params.actuator
@@ -271,8 +270,6 @@ class LinearSystem:
     def initial_state(self, params: CraneParameters, *, A: float | None = None) -> np.ndarray:
         """y0: the structure's x0, v0, the specimen where the interface mass is, the actuator at rest on
         its command (paper-notes N5); y and delta channels at 0 (N15)."""
-        from hybridlab.mechanics.actuator import initial_state as actuator_initial_state
-
         s = self.structure
         x0, v0 = s.initial_positions()
         nq = self.nq
@@ -290,7 +287,7 @@ class LinearSystem:
 
     def node_module(self, side: str) -> Any:
         """The node equations of side "C" or "P" (`hybridlab.mechanics.linear_kernels.LinearNode`)."""
-        from hybridlab.mechanics.linear_kernels import LinearNode
+        from hybridlab.mechanics.linear_kernels import LinearNode  # lazy: numba kernels, for linear runs only
 
         return LinearNode(side, self.structure.n)
 

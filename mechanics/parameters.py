@@ -14,6 +14,10 @@ from typing import Any
 
 from hybridlab.errors import ConfigError
 
+# Rate of the constraint stabilisation (Baumgarte) of driven ports, rad/s. It acts only on the
+# drift of pose(q) - u_p, which is zero in exact arithmetic; paper-notes N9.
+CONSTRAINT_RATE = 20.0
+
 
 @dataclass(frozen=True)
 class Lengths:

@@ -19,12 +19,9 @@ import numpy as np
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.actuator import initial_state as actuator_initial_state
 from hybridlab.mechanics.linear import LinearStructure, LinearSystem
-from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.parameters import CONSTRAINT_RATE, CraneParameters
 from hybridlab.mechanics.splits import JOINTS, MEMBERS, SPLITS, Split, get_split
 
-# Rate of the constraint stabilisation (Baumgarte) of driven ports, rad/s. It acts only on the
-# drift of pose(q) - u_p, which is zero in exact arithmetic; paper-notes N9.
-CONSTRAINT_RATE = 20.0
 Side = Literal["C", "P"]
 
 

@@ -26,6 +26,7 @@ from mcap.reader import make_reader
 from mcap.records import Attachment, Channel, Chunk, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import CodecError, ConfigError, RunError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
@@ -106,8 +107,6 @@ class Recording:
 
     def config(self) -> Any:
         """The run's RunConfig, from the recording alone. ConfigError if missing or invalid."""
-        from hybridlab.config.run import RunConfig
-
         try:
             return RunConfig.from_dict(json.loads(self.config_json()))
         except json.JSONDecodeError as e:

@@ -38,6 +38,8 @@ from pathlib import Path
 import zenoh
 
 from hybridlab.config.fmu_mapping import fmu_metadata
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import CodecError, ConfigError, RunError
 from hybridlab.interface import codec, keys
 from hybridlab.interface import messages as msg
@@ -94,9 +96,6 @@ def parse_config_json(config_json: str | None, run_id: str) -> tuple[str, int | 
     """
     if config_json is None:
         return "", None, ()
-    from hybridlab.config.plan import plan_of
-    from hybridlab.config.run import RunConfig
-
     try:
         data = json.loads(config_json)
     except json.JSONDecodeError as e:

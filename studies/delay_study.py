@@ -18,10 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
+from hybridlab.analysis.linear_hybrid import fit_harmonic, steady_state
+from hybridlab.analysis.monolithic import SolverOptions, simulate
+from hybridlab.analysis.norms import error_norms
 from hybridlab.config.lab import COMPENSATORS, ChannelLab
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import RunError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.nodes.runtime.inprocess import run_inprocess
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,6 @@ class DelayPoint:
 @cache
 def _reference(params: CraneParameters, duration: float, dt_out: float) -> object:
     """The monolithic RS of a run (computed once per worker process; a Solution does not pickle)."""
-    from hybridlab.analysis.monolithic import SolverOptions, simulate
 
     return simulate("RS", params, duration=duration, options=SolverOptions(dt_out=dt_out))
 
@@ -52,7 +55,6 @@ LINEAR_ERRORS = ("amplitude error vs ideal", "phase error vs ideal [rad]")
 def linear_errors(config: RunConfig, t: np.ndarray, x: np.ndarray) -> dict[str, float]:
     """The linear structure's steady response x (m,) at t (m,) against the monolithic structure's
     closed form (the ideal actuator): |relative amplitude error| and |phase error| (paper-notes N15)."""
-    from hybridlab.analysis.linear_hybrid import fit_harmonic, steady_state
 
     st = config.structure
     assert st is not None
@@ -62,8 +64,6 @@ def linear_errors(config: RunConfig, t: np.ndarray, x: np.ndarray) -> dict[str, 
 
 
 def _one(config: RunConfig) -> DelayPoint:
-    from hybridlab.analysis.norms import error_norms
-    from hybridlab.nodes.runtime.inprocess import run_inprocess
 
     ch = config.lab.default
     try:

@@ -66,11 +66,27 @@ def imports_of(name: str, path: Path, known: set[str]) -> list[Import]:
             ]
         else:
             continue
-        said = any("lazy:" in lines[i - 1] for i in (node.lineno - 1, node.lineno) if i >= 1)
+        said = _says_why(lines, node.lineno)
         for t in targets:
             if t == "hybridlab" or t.startswith("hybridlab."):
                 found.append(Import(name, t, node.lineno, node.lineno in local_lines, said))
     return found
+
+
+def _says_why(lines: list[str], lineno: int) -> bool:
+    """A `lazy:` comment on the import's line, or above it: on the comment line that heads the block of
+    imports it belongs to (the lines between are imports, their continuations, or comments)."""
+    i = lineno - 1
+    if "lazy:" in lines[i]:
+        return True
+    while i > 0:
+        i -= 1
+        text = lines[i].strip()
+        if "lazy:" in text:
+            return True
+        if not (text.startswith(("from ", "import ", ")", "#")) or text.endswith((",", "("))):
+            return False
+    return False
 
 
 def layer_of(module: str, order: list[list[str]]) -> tuple[int, str] | None:
@@ -120,6 +136,11 @@ def test_every_import_goes_down_the_layers() -> None:
     assert bad == [], "imports against the layers:\n" + "\n".join(bad)
 
 
+def test_every_function_local_import_says_why() -> None:
+    silent = [f"{i.importer}:{i.line} {i.imported}" for i in _all_imports() if i.local and not i.says_why]
+    assert silent == [], "function-local imports without a `lazy:` reason:\n" + "\n".join(silent)
+
+
 def test_an_import_up_the_layers_or_across_siblings_is_reported() -> None:
     order = [["hybridlab.cli"], ["hybridlab.nodes.roles"], ["hybridlab.interface", "hybridlab.jsonfile"]]
     found = [
@@ -147,10 +168,14 @@ def test_imports_are_read_at_the_top_inside_functions_and_as_from_package_import
         "    # lazy: the solver's import costs start-up time\n"
         "    from hybridlab.analysis.monolithic import solve\n"
         "    import hybridlab.view.rerun_view\n"
+        "def g():\n"
+        "    x = 1\n"
+        "    import hybridlab.view.rerun_live\n"
     )
     known = {"hybridlab.config.run", "hybridlab.analysis.monolithic", "hybridlab.view.rerun_view"}
-    assert imports_of("hybridlab.x.m", path, known) == [
+    assert sorted(imports_of("hybridlab.x.m", path, known), key=lambda i: i.line) == [
         Import("hybridlab.x.m", "hybridlab.config.run", 1, False, False),
         Import("hybridlab.x.m", "hybridlab.analysis.monolithic", 5, True, True),
-        Import("hybridlab.x.m", "hybridlab.view.rerun_view", 6, True, False),
+        Import("hybridlab.x.m", "hybridlab.view.rerun_view", 6, True, True),  # the block's comment
+        Import("hybridlab.x.m", "hybridlab.view.rerun_live", 9, True, False),
     ]

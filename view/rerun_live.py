@@ -29,6 +29,7 @@ import numpy as np
 import rerun as rr
 
 from hybridlab.analysis.criteria import Tracking, joint_tracking
+from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.trajectory import Trajectory
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import CodecError, ConfigError
@@ -91,8 +92,6 @@ class LiveView:
         self.reference = reference_of(config, config.duration)
         shape = self.reference
         if crane and shape is None:  # RS itself
-            from hybridlab.analysis.monolithic import SolverOptions, simulate
-
             shape = simulate(
                 "RS", config.params, duration=config.duration, options=SolverOptions(dt_out=config.dt_out)
             )

@@ -32,6 +32,7 @@ import numpy as np
 from hybridlab.config.fmu_mapping import FmuMapping, FmuModel, Kind, check_model
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError, RunError
+from hybridlab.mechanics.splits import get_split
 
 MAX_ORDER = 5  # highest input derivative set (the lockstep's polynomials are quintic)
 _FACTORIAL = (1.0, 1.0, 2.0, 6.0, 24.0, 120.0)
@@ -41,7 +42,7 @@ _LIVE: list[FmuUnit] = []
 
 def _fmpy() -> Any:
     try:
-        import fmpy
+        import fmpy  # lazy: FMPy loads only for a run with an FMU
     except ImportError:  # (a dependency of hybridlab: only a broken install lacks it)
         raise ConfigError("FMPy is not installed: pip install fmpy") from None
     return fmpy
@@ -104,12 +105,12 @@ class FmuUnit:
         self.state_vr = {c: vr[v] for c, v in mapping.state}
         cs = md.coSimulation
         self.interpolates = bool(getattr(cs, "canInterpolateInputs", False)) and not self.fmi3
-        from fmpy.fmi1 import FMICallException
+        from fmpy.fmi1 import FMICallException  # lazy: FMPy loads only for a run with an FMU
 
         folder = _unzip(Path(mapping.fmu))
         try:
             if self.fmi3:
-                from fmpy.fmi3 import FMU3Slave
+                from fmpy.fmi3 import FMU3Slave  # lazy: as FMICallException
 
                 self.fmu: Any = FMU3Slave(
                     guid=md.guid, unzipDirectory=folder, modelIdentifier=cs.modelIdentifier, instanceName=name
@@ -119,7 +120,7 @@ class FmuUnit:
                 self._set_many([vr[n] for n, _ in mapping.parameters], [v for _, v in mapping.parameters])
                 self.fmu.exitInitializationMode()
             else:
-                from fmpy.fmi2 import FMU2Slave
+                from fmpy.fmi2 import FMU2Slave  # lazy: as FMICallException
 
                 self.fmu = FMU2Slave(
                     guid=md.guid, unzipDirectory=folder, modelIdentifier=cs.modelIdentifier, instanceName=name
@@ -245,8 +246,6 @@ def resolve_run(config: RunConfig) -> RunConfig:
     """`config` with every FMU it names checked against its modelDescription and pinned (`resolve`),
     their paths absolute: the specimen and every channel whose actuator is an FMU. ConfigError lists
     the problems of all of them at once. A run without FMUs comes back unchanged."""
-    from hybridlab.mechanics.splits import get_split
-
     problems: list[str] = []
 
     def pinned(mapping: FmuMapping, kind: Kind, channels: tuple[str, ...], where: str) -> FmuMapping:

@@ -20,6 +20,8 @@ from hybridlab.config.lab import Lab
 from hybridlab.config.plan import Signal, cut_sides
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import RunError
+from hybridlab.mechanics.splits import SPLITS, get_split
+from hybridlab.mechanics.systems import system_of
 from hybridlab.nodes.roles import inputs as poly
 from hybridlab.nodes.roles.base import Rows, StepNode, initial_interface
 from hybridlab.nodes.roles.sensors import LoadCells
@@ -283,9 +285,6 @@ def interface_mass(config: RunConfig, joint: str) -> np.ndarray:
     the cabin through the second actuator), taken from the one-cut split with the same cut; a lab
     identifies it on the installed specimen before the test (paper-notes N13).
     """
-    from hybridlab.mechanics.splits import SPLITS, get_split
-    from hybridlab.mechanics.systems import system_of
-
     own = getattr(system_of(config.system, config.structure), "interface_mass", None)
     if own is not None:  # a configured structure knows its specimen (paper-notes N15)
         return np.asarray(own(joint), dtype=float)

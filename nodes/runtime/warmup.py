@@ -20,6 +20,9 @@ import json
 import time
 from pathlib import Path
 
+import llvmlite.binding as llvm
+import numba
+
 from hybridlab.config.run import RunConfig
 from hybridlab.numba_cache import KERNEL_DIRS, cache_root, source_dir
 
@@ -35,9 +38,6 @@ def _sources() -> list[Path]:
 
 def _machine() -> str:
     """numba's version and the CPU it compiles for (its cache is kept per CPU name and features)."""
-    import llvmlite.binding as llvm
-    import numba
-
     return f"{numba.__version__} {llvm.get_host_cpu_name()} {llvm.get_host_cpu_features().flatten()}"
 
 
@@ -70,7 +70,7 @@ def prepare(config: RunConfig) -> None:
     (rows of decoded messages are read-only arrays, which an in-process run never passes) unless
     `compile_run` already did for this run kind."""
     if not is_compiled(config):
-        from hybridlab.nodes.roles import inputs
+        from hybridlab.nodes.roles import inputs  # lazy: see compile_run
 
         inputs.warm_up()
 
@@ -79,6 +79,7 @@ def compile_run(config: RunConfig) -> float:
     """Step `config` STEPS steps in this process (compiling, or loading, every kernel its roles use)
     and stamp the cache; returns the seconds it took. The stamp is skipped if the cache folder is not
     writable (numba then keeps nothing either, and every role compiles for itself)."""
+    # lazy: a warm run's launcher needs only the stamp; the roles' kernels load in the roles
     from hybridlab.nodes.roles import inputs
     from hybridlab.nodes.runtime.inprocess import run_inprocess
 
