@@ -18,18 +18,28 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, TextIO
 
+from distributed import Client, LocalCluster
+
 from hybridlab.errors import ConfigError
+from hybridlab.studies.figures import write_figures
+from hybridlab.studies.report import write_report
 from hybridlab.studies.sweep import (
     PAPER_GRID,
     QUICK_DURATION,
     QUICK_GRID,
     Progress,
     RunSettings,
+    RunStore,
     SweepConfig,
     SweepOutcome,
+    collect_rows,
     parse_omega_spec,
     parse_systems,
+    run_sweep,
+    warm_up,
+    write_table,
 )
+from hybridlab.studies.verify import compare, kinds, regular_omegas, report_section, sample, submit, write
 
 SCHEDULER = re.compile(r"^(tcp|tls)://[^\s:/]+:\d{1,5}$")
 
@@ -79,7 +89,6 @@ def config_from_args(args: argparse.Namespace) -> SweepConfig:
 @contextmanager
 def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     """A distributed.Client on `scheduler`, or on a local cluster that is closed on the way out."""
-    from distributed import Client, LocalCluster
 
     if scheduler is not None:
         try:
@@ -146,9 +155,6 @@ def _clock(seconds: float) -> str:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run the sweep, then write norms.csv, the figures and report.md. 0 if every run succeeded, else 1."""
-    from hybridlab.studies.figures import write_figures
-    from hybridlab.studies.report import write_report
-    from hybridlab.studies.sweep import RunStore, collect_rows, run_sweep, warm_up, write_table
 
     config = config_from_args(args)
     RunStore(config.out).check_manifest(config.settings)
@@ -178,8 +184,6 @@ def sweep_command(args: argparse.Namespace) -> int:
     figures = write_figures(rows, config)
     report = write_report(rows, config, figures, outcome=outcome, workers=workers)
     if checks:
-        from hybridlab.studies.verify import report_section
-
         with open(report, "a") as f:
             f.write("\n" + report_section(checks, config.settings, args.verify_factor))
     _summary(outcome, table, report)
@@ -188,7 +192,6 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 def _verify(config: SweepConfig, client: Any, n: int, factor: float) -> list[dict[str, Any]]:
     """`--verify N`: N sampled Omega solved again at tolerances / factor; verification.csv."""
-    from hybridlab.studies.verify import compare, kinds, regular_omegas, sample, submit, write
 
     omegas = sample(regular_omegas(config), n)
     if not omegas:
