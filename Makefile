@@ -15,8 +15,10 @@ $(BIN)/hybridlab: pyproject.toml
 run: $(BIN)/hybridlab
 	$(BIN)/hybridlab run --system HS1 --omega 1.75 --duration 20 --dt 1e-3 --out runs/
 
+# ruff, mypy, then the tests (among them tests/test_layers.py: the layers import only downward)
 test: $(BIN)/hybridlab
 	$(BIN)/ruff check .
+	$(BIN)/mypy .
 	$(BIN)/python -m pytest
 
 bench: $(BIN)/hybridlab

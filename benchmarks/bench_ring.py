@@ -15,6 +15,7 @@ import sys
 import tempfile
 import threading
 import time
+from typing import Any
 
 import zenoh
 
@@ -100,6 +101,7 @@ def member(me: int, steps: int, eps: list[str], work: float, mode: str) -> None:
             if count[0] == steps:
                 done.set()
 
+        sub: Any
         if mode == "callback":
             sub = s.declare_subscriber(f"bench/ring/{me}", zenoh.handlers.Callback(hop, indirect=False))
         else:

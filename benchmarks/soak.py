@@ -32,7 +32,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=1_000_000)
     args = ap.parse_args()
     from hybridlab.config.run import RunConfig
-    from hybridlab.nodes.runtime.launcher import launch
+    from hybridlab.nodes.runtime.launcher import LaunchResult, launch
     from hybridlab.recorder.process import command as recorder_command
 
     dt = 1e-3
@@ -72,10 +72,11 @@ def main() -> None:
             raise SystemExit(f"soak aborted: {out['error']}")
         recorder_line = (Path(tmp) / cfg.run_id / "recorder.log").read_text().strip().splitlines()[-1]
         res = out["result"]
+    assert isinstance(res, LaunchResult)
     print(
         f"HS1, {cfg.steps:,} steps of dt = {dt:g} s in {wall:.0f} s "
         f"({cfg.steps / res.trajectory.wall_time:,.0f} steps/s)"
-    )  # type: ignore[attr-defined]
+    )
     print("resident memory, KiB: process  after 20 s  near the end")
     for r in first:
         print(f"  {r:<14} {first[r]!s:>10} {last[r]!s:>10}")

@@ -136,7 +136,7 @@ def fmu_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     only)."""
     out = tmp_path_factory.mktemp("fmus")
     script = Path(__file__).resolve().parents[1] / "fmus" / "build.py"
-    variants = (
+    variants: tuple[list[str], ...] = (
         [],
         ["--suffix=-fmi3", "--fmi=3"],
         ["--suffix=-win64", "--platform=win64"],

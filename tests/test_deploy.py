@@ -280,7 +280,7 @@ def test_distributed_run_through_a_router_process(tmp_path: Path) -> None:
         assert router.stdout is not None
         output: queue.Queue[str] = queue.Queue()
         threading.Thread(target=_lines, args=(router.stdout, output), daemon=True).start()
-        deadline, seen = time.monotonic() + ROUTER_WAIT, []
+        deadline, seen = time.monotonic() + ROUTER_WAIT, list[str]()
         while not any(ln.startswith("router ") and f"listening on {endpoint}" in ln for ln in seen):
             try:
                 seen.append(output.get(timeout=max(0.01, deadline - time.monotonic())))

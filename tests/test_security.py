@@ -107,9 +107,11 @@ def _only_writers_inject(endpoint: str, writer: tuple[str, str], reader: tuple[s
             _client(endpoint, cred)
     with _client(endpoint, writer) as lab, _client(endpoint, reader) as viewer:
         for name, session in (("writer", lab), ("reader", viewer)):
-            session.declare_subscriber(
-                keys.everything("run1"), lambda s, name=name: got[name].append(s.payload.to_bytes())
-            )
+
+            def keep(s: zenoh.Sample, name: str = name) -> None:
+                got[name].append(s.payload.to_bytes())
+
+            session.declare_subscriber(keys.everything("run1"), keep)
         with _client(endpoint, reader) as guest, _client(endpoint, writer) as injector:
             until(lambda: all(b"lab" in g for g in got.values()), (guest, b"guest"), (injector, b"lab"))
             for _ in range(10):  # authenticated, but not allowed to publish: denied, silently
