@@ -1,27 +1,21 @@
 """How messages travel: zenoh 1.10 sessions, publishers and endpoints for a run.
 
-Measured on the 2-core target machine (/work/shared/MEASURED.md, peer mode, explicit tcp/127.0.0.1):
-
-- Congestion control: zenoh's default, DROP, silently loses samples when a subscriber falls behind (a burst
-  of 50,000 gave ~16,000). BLOCK delivered every sample and throttled the publisher instead, so every
-  publisher of the lockstep protocol uses BLOCK with reliable delivery (declare_publisher). A BLOCKed
-  link that makes no progress for transport/link/tx/queue/congestion_control/block/wait_before_close
-  (5 s by default) is closed by zenoh.
-- Liveliness: a killed process's token disappears in ~3 ms (its socket closes); a frozen one (SIGSTOP) only
-  when its lease expires: transport/link/tx/lease, 10 s by default, set here to lease_ms = 3000. A
-  frozen node is named sooner by the step deadline (its peers' stall reports); the lease only has to
-  outlast a healthy process that a busy machine leaves without CPU for a while (at 1000 ms, peers on a
-  2-core machine under a load of 20 lost each other's tokens mid-run). keep_alive is how many keep-alive
-  messages a node sends per lease.
-- Latency: a ping-pong round trip with a blocking subscriber.recv() is ~160 µs with the default runtime and
-  ~33 µs with ZENOH_RUNTIME = LOW_LATENCY_RUNTIME (low_latency_runtime_env, for child processes; the
-  variable is read when zenoh starts). A 3-process ring ran ~2,600 steps/s by default and ~5,200 with it.
-  Re-measured by benchmarks/bench_codec.py --transport (2 processes): ~190 vs ~130 µs with idle CPUs,
-  ~42 vs ~34 µs while other work kept the CPUs awake: wake-up latency dominates.
+- Congestion control: zenoh's default, DROP, silently loses samples when a subscriber falls behind, so
+  every publisher of the lockstep protocol uses BLOCK with reliable delivery (`declare_publisher`): a
+  slow subscriber throttles its publisher instead. A BLOCKed link that makes no progress for
+  transport/link/tx/queue/congestion_control/block/wait_before_close (5 s by default) is closed by zenoh.
+- Liveliness: a killed process's token disappears as soon as its socket closes; a frozen one (SIGSTOP)
+  only when its lease expires (transport/link/tx/lease, set here to lease_ms = 3000). A frozen node is
+  named sooner by the step deadline (its peers' stall reports); the lease only has to outlast a healthy
+  process that a busy machine leaves without CPU for a while, which 1 s did not on 2 loaded cores.
+  keep_alive is how many keep-alive messages a node sends per lease.
+- Latency: the lockstep's hops are wake-up bound; ZENOH_RUNTIME = LOW_LATENCY_RUNTIME
+  (`low_latency_runtime_env`, for child processes: the variable is read when zenoh starts) shortens
+  them (benchmarks/README.md, `bench_codec.py --transport`).
 - subscriber.recv() has no timeout: wake it with a session-local put on a key it subscribes to
-  (wake_subscriber). Undeclaring it from another thread while it blocks raises "RuntimeError: Already
+  (`wake_subscriber`). Undeclaring it from another thread while it blocks raises "RuntimeError: Already
   borrowed".
-- Through a router (a Python session in mode "router") is ~2x slower than peer to peer.
+- A router (a Python session in mode "router") carries every message twice: peer to peer is faster.
 """
 
 from __future__ import annotations
