@@ -44,7 +44,7 @@ class Trajectory:
             y[:, nq + idx] = s[:, len(idx) :]
         if "actuator" in self.states:
             n = len(sys_.split.cuts)
-            # (time, u_p|w|z, joint, channel); a servo-hydraulic channel's own states follow (issue 7)
+            # (time, u_p|w|z, joint, channel); a servo-hydraulic channel's own states follow
             x = self.states["actuator"][:, : 9 * n].reshape(len(self.t), 3, n, 3)
             for k in range(n):
                 y[:, 2 * nq + 9 * k : 2 * nq + 9 * k + 9] = x[:, :, k, :].reshape(len(self.t), 9)

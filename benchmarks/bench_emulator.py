@@ -79,7 +79,7 @@ def measure(system: str, duration: float) -> int:
 
 
 def fmu_step_costs(steps: int) -> list[str]:
-    """The cost of a step of an FMU role against the built-in role it replaces (issue 20), each node
+    """The cost of a step of an FMU role against the built-in role it replaces, each node
     stepped alone in this process on the same synthetic inputs (a 1.75 rad/s sine): the linear
     structure's specimen (physical role) and HS1's three servo-hydraulic channels (actuator role). The
     example FMUs are built by fmus/build.py into a temporary folder first."""

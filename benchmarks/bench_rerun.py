@@ -1,4 +1,4 @@
-"""Time to build the Rerun view (.rrd) of a t = 20, dt = 1e-3 HS1 run (issue 4's target: under 5 s).
+"""Time to build the Rerun view (.rrd) of a t = 20, dt = 1e-3 HS1 run (target: under 5 s).
 
     .venv/bin/python benchmarks/bench_rerun.py                       # records the run once, then times
     .venv/bin/python benchmarks/bench_rerun.py --mcap runs/<id>/run.mcap --repeat 5
@@ -12,7 +12,7 @@ command as a user runs it (`hybridlab view FILE --save OUT.rrd`, a fresh process
 
     .venv/bin/python benchmarks/bench_rerun.py --live [--repeat 3] [--duration 20]
 
-The live view's cost (issue 19's target: under 10 % off the lockstep rate): distributed HS1 runs with the
+The live view's cost (target: under 10 % off the lockstep rate): distributed HS1 runs with the
 recorder, alternately without and with the live view streaming into an .rrd file (`run --rerun
 FILE.rrd`: the same LiveView as a viewer gets, its gRPC sink swapped for a file), in one sitting; the
 lockstep rate is steps over the nodes' wall time (`Trajectory.wall_time`), the median of each kind.

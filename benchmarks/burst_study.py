@@ -1,4 +1,4 @@
-"""The burst of HS1's cable mode at Omega = 1.75, t = 527.5 (issue 21, paper-notes N19): resolved and not.
+"""The burst of HS1's cable mode at Omega = 1.75, t = 527.5 (paper-notes N19): resolved and not.
 
     python benchmarks/burst_study.py [--out docs/figures/burst]
 

@@ -1,5 +1,5 @@
 """`hybridlab delays`: the paper's error norms against a lab's transport delay, with and without each
-compensator (issue 7's figure), as a table on stdout and `--out`.csv/.png/.svg."""
+compensator (the delay study's figure), as a table on stdout and `--out`.csv/.png/.svg."""
 
 from __future__ import annotations
 

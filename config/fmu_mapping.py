@@ -1,4 +1,4 @@
-"""Which variables of a co-simulation FMU are a lab role's interface (issue 20), as part of the run
+"""Which variables of a co-simulation FMU are a lab role's interface, as part of the run
 configuration, and the check of that mapping against the FMU's modelDescription.
 
 Two kinds of role take an FMU:

@@ -1,4 +1,4 @@
-"""A lab's imperfections, per interface channel, as part of the run configuration (issue 7).
+"""A lab's imperfections, per interface channel, as part of the run configuration.
 
 All are off by default, so a run is the paper's best case. Each lives in the node that has it in a
 real lab, never in the computational one: the transport delay, the actuator model, the displacement

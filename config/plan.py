@@ -6,7 +6,7 @@ commanding side sends its pose to the actuator ("command"), the actuator drives 
 ("achieved") and the following side's load cell goes back to the commanding side ("measured_force").
 Signals with the same producer, consumer and kind travel as one message per step.
 
-Lockstep rule (DESIGN.md): within a step the roles run in a fixed sequence of *stages*: the
+Lockstep rule (docs/architecture.md): within a step the roles run in a fixed sequence of *stages*: the
 computational node, the actuator channels it commands, the physical node, then the actuator channels
 the physical node commands (HS3's second interface). Advancing from t_k to t_{k+1}, a stage uses the
 step-(k+1) message of every producer staged before it (known at both ends of the step: interpolated)

@@ -116,7 +116,7 @@ class RunConfig:
     params: CraneParameters = field(default_factory=CraneParameters)
     # A configured structure instead of the crane (system "linear", paper-notes N15); None = the crane.
     structure: LinearStructure | None = None
-    # The physical specimen as a co-simulation FMU (issue 20; `hybridlab.config.fmu_mapping`); None: the
+    # The physical specimen as a co-simulation FMU (`hybridlab.config.fmu_mapping`); None: the
     # built-in substructure.
     specimen: FmuMapping | None = None
 

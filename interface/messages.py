@@ -213,7 +213,7 @@ class Batch:
     keys[i] and payloads[i] are the key and the bytes of a message exactly as sent (signals and states),
     publish_times[i] the sender's wall clock when it sent it [ns since the Unix epoch]; step and t are
     those of the last step covered. One put per batch instead of a second subscriber on
-    every key keeps the recorder from slowing the lockstep (MEASURED.md: a 4th subscriber halves a ring).
+    every key keeps the recorder from slowing the lockstep (each subscriber adds a delivery to every hop).
     """
 
     KIND: ClassVar[str] = "batch"

@@ -1,5 +1,5 @@
 """A servo-hydraulic actuator under a proportional displacement controller, the alternative to the
-paper's spring-mass-damper (issue 7; the transfer-system model of the real-time hybrid simulation
+paper's spring-mass-damper (the transfer-system model of the real-time hybrid simulation
 benchmark, Silva et al. 2020), one per interface channel.
 
 The loop, in the actuator's own stroke x (the channel's pose less its pose when the specimen was

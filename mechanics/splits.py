@@ -1,6 +1,6 @@
 """Hybrid splits as data: which joints of the crane are cut, which side follows, which side is physical.
 
-The crane is a chain of three substructures (paper, Sec. 3.1; DESIGN.md):
+The crane is a chain of three substructures (paper, Sec. 3.1):
 
     ground -> support structure (u1..u8) --[joint "base"]--> cabin --[joint "boom"]--> boom with payload
 

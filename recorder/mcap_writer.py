@@ -23,7 +23,7 @@ The layout of a hybridlab recording (profile "", library "hybridlab/VERSION mcap
 
 Durability: chunks of CHUNK_SIZE bytes (uncompressed), each written to the OS as soon as it is complete
 (no user-space buffer). A recorder killed with SIGKILL loses only the chunk it was filling, at most a few
-hundred messages (MEASURED.md: < 250 with 32 KiB chunks); `hybridlab recover` salvages the rest.
+hundred messages; `hybridlab recover` salvages the rest.
 """
 
 from __future__ import annotations

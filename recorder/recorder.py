@@ -10,7 +10,7 @@ How it stays off the critical path and never silently loses a message:
   no disk). One writer thread (the caller's) takes samples out, decodes them with the codec and writes
   them. If the disk is too slow and the FIFO fills, zenoh blocks the push; with the BLOCK congestion
   control of every lockstep publisher (`interface.transport`) that throttles the publishers instead of
-  dropping samples (MEASURED.md: DROP lost 2/3 of a burst, BLOCK none).
+  dropping samples.
 - Counting: `received` samples taken from zenoh = `written` valid messages + `rejected` ones, always.
   Loss upstream of the recorder is detected too: on every signal channel the step must advance by one
   and on every state channel by state_every (dt_out / dt); each missing step counts in `gaps`.
@@ -188,7 +188,7 @@ def record(
     started = time.monotonic()
     try:
         writer.add_run_metadata(run_id, config_json, config_hash)
-        for name, data in fmu_metadata(config_json).items():  # each FMU's name, guid, version (issue 20)
+        for name, data in fmu_metadata(config_json).items():  # each FMU's name, guid, version
             writer.add_metadata(name, data)
         try:
             session = zenoh.open(conf)

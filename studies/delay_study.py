@@ -1,4 +1,4 @@
-"""The paper's error norms against a lab's transport delay, with and without compensation (issue 7).
+"""The paper's error norms against a lab's transport delay, with and without compensation.
 
 Every point is one lockstep run of the emulator (in one process: the same step functions and messages
 as a distributed run, which reproduces it bit for bit) with the delay on every actuator channel,

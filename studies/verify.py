@@ -1,4 +1,4 @@
-"""The sweep's accuracy check (issue 5): sampled values of Omega solved again at tighter tolerances.
+"""The sweep's accuracy check: sampled values of Omega solved again at tighter tolerances.
 
 For each sampled Omega, RS and every hybrid system are solved with rtol and atol divided by `factor`
 and every final norm of Eqs. (163)-(165) is set beside the sweep's. The largest relative difference

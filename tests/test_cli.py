@@ -67,7 +67,7 @@ def test_bad_input_is_one_line(args: list[str], message: str) -> None:
     assert "Traceback" not in r.stderr
 
 
-# ---- every failure a user can cause: one line, exit status 2, before anything starts (issue 16) ----
+# ---- every failure a user can cause: one line, exit status 2, before anything starts ----
 
 
 def in_process(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str, str]:

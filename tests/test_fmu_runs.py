@@ -1,4 +1,4 @@
-"""FMUs as lab roles in real distributed runs (issue 20): (a) the linear structure's specimen as an FMU
+"""FMUs as lab roles in real distributed runs: (a) the linear structure's specimen as an FMU
 against the built-in specimen and the closed form, (b) HS1 with every channel's actuator the
 servo-hydraulic FMU against the built-in servo-hydraulic run, bit for bit; the FMU in the recording's
 metadata, replay --substitute of an FMU role; an FMU whose doStep fails or returns NaN aborting the run

@@ -1,4 +1,4 @@
-"""A lab's imperfections (issue 7): transport delay, compensation, the servo-hydraulic actuator, sensors.
+"""A lab's imperfections: transport delay, compensation, the servo-hydraulic actuator, sensors.
 
 Each is checked against an exact answer: a delayed linear actuator is the undelayed one shifted in time;
 Horiuchi's extrapolation and the ATS compensator undo a delay; the servo loop follows its closed-form

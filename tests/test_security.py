@@ -257,7 +257,7 @@ def test_bad_router_config_files_are_one_line_config_errors(tmp_path: Path) -> N
         router_config_from_file(str(DEPLOY_CONFIG), listen=["udp/nowhere"], users_file=str(users))
 
 
-# ---- the router's failures reach the user as one line naming the cause, in seconds (issue 16) ----
+# ---- the router's failures reach the user as one line naming the cause, in seconds ----
 
 A_FEW_SECONDS = 20.0  # s: generous on a shared 2-core machine (measured ~5-7 s including start-up)
 

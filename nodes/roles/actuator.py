@@ -50,7 +50,7 @@ class ActuatorNode(StepNode):
             for r, j in enumerate(s.joints):
                 self.source[j] = (s, r)
         self.history: dict[Signal, list[np.ndarray]] = {s: [] for s in self.inputs}
-        self.lab: LabChannels | None = None  # a lab's imperfections (issue 7); None: the paper's ideal
+        self.lab: LabChannels | None = None  # a lab's imperfections; None: the paper's ideal
         if config.lab != Lab():
             cmd = [self.start[j]["command"] for j in self.joints]
             u0, v0 = np.concatenate([c[:3] for c in cmd]), np.concatenate([c[3:6] for c in cmd])

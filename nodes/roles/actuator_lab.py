@@ -1,6 +1,6 @@
-"""The actuator node's channels as a lab has them (issue 7): command -> compensator -> transport delay
+"""The actuator node's channels as a lab has them: command -> compensator -> transport delay
 -> controller, with a displacement sensor in the loop and the paper's, a servo-hydraulic or an FMU's
-actuator (issue 20: a co-simulation FMU of one channel's plant, stroke command in, achieved stroke,
+actuator (a co-simulation FMU of one channel's plant, stroke command in, achieved stroke,
 rate and acceleration out; `hybridlab.nodes.roles.fmu`).
 
 Everything here works in the actuator's stroke, the channel's pose less the pose it was installed at

@@ -1,4 +1,4 @@
-"""A co-simulation FMU stepped in the lockstep (issue 20), through FMPy: FMI 2.0 and 3.0.
+"""A co-simulation FMU stepped in the lockstep, through FMPy: FMI 2.0 and 3.0.
 
 `FmuUnit` is one instance: its parameters set from the mapping, its inputs set and its `doStep(t_k, dt)`
 taken once per lockstep step, its outputs read at t_{k+1}. It knows nothing of roles or messages; the

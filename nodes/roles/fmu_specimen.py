@@ -1,4 +1,4 @@
-"""The physical role as an FMU (issue 20): a specimen whose interface is the achieved pose in and the
+"""The physical role as an FMU: a specimen whose interface is the achieved pose in and the
 load cell's force out, as a lab's own model of it (Simulink, Modelica, C) hands it over.
 
 The same step function as the built-in physical node (`hybridlab.nodes.roles.substructure`), with the FMU in

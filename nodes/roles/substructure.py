@@ -143,7 +143,7 @@ class SubstructureNode(StepNode):
 
     def _outputs(self) -> Rows:
         """This step's messages. The reactions `lam` go out as the load cells read them: ideal, or
-        through the lab's sensors (issue 7) on a physical node (a computational reaction is computed)."""
+        through the lab's sensors on a physical node (a computational reaction is computed)."""
         f = self.lam if self.load_cells is None else self.load_cells(self.lam)  # read once per step
         cmd = self.cmd
         return {s: (cmd if is_cmd else f)[rows] for s, is_cmd, rows in self.out_rows}  # (copies)

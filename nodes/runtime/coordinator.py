@@ -1,6 +1,6 @@
 """The coordinator: run configuration, start barrier, health, stop and abort.
 
-It is not a clock (a per-step tick costs two hops, MEASURED.md): it waits for every role's Hello
+It is not a clock (a per-step tick would cost two hops): it waits for every role's Hello
 (protocol version, config hash, and in peer mode a direct link to every other node), sends Start,
 then only watches: it collects the nodes' sampled states (progress and the result), notices a node
 whose liveliness token disappears before its Done, relays aborts, and ends when every role is Done.

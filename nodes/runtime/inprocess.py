@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 def make_node(config: RunConfig, role: str) -> StepNode:
     if role == "actuator":
         return ActuatorNode(config)
-    if role == "physical" and config.specimen is not None:  # the specimen as an FMU (issue 20)
+    if role == "physical" and config.specimen is not None:  # the specimen as an FMU
         from hybridlab.nodes.roles.fmu_specimen import FmuSpecimenNode
 
         return FmuSpecimenNode(config)

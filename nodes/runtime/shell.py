@@ -1,7 +1,7 @@
 """The thin process shell around a step node: zenoh session, handshake, lockstep clock, deadlines,
 liveliness, abort. All physics is in the step node; all bytes are made in `hybridlab.interface.codec`.
 
-Lockstep (DESIGN.md): the data flow is the clock. A node computes step k+1 only when it holds every
+Lockstep (docs/architecture.md): the data flow is the clock. A node computes step k+1 only when it holds every
 input of step k (`hybridlab.config.plan`). Each input stream's step index must advance by exactly one:
 a gap is a lost message, a repeat or a step back is a duplicate or reordering, and both abort the run.
 Nothing waits forever: a watchdog thread wakes the waiting main thread on the step deadline, on an abort
@@ -352,13 +352,9 @@ class _Stepper:
     With ZENOH_RUNTIME = LOW_LATENCY_RUNTIME that thread also sends, after the callback returns. It
     puts only the lockstep's own messages (one in flight per edge) and states; the recorder's Batch,
     the bulk that a slow recorder could block (CongestionControl.BLOCK), is put by the main thread.
-    Measured against the polling shell it replaced (HS1 with the recorder, benchmarks/bench_emulator.py,
-    2-core machine, together with the launcher's one CPU for the roles and Unix sockets): ~1,570 vs
-    ~1,370 steps/s with the cores otherwise quiet, ~1,000 vs 250-600 while other runs load them.
-    Stepping costs per hop then: ~70 us compute, ~35 us decode, ~25 us encode and put, ~65 us zenoh. With
-    the roles on one CPU the rate is CPU-bound, so the hot path is kept short: per-input state by index,
-    lookups done once (`_publishers`), the codec's struct path for signals; HS1 with the recorder then
-    ran at ~2,450-2,700 steps/s (issue 3)."""
+    With the roles on one CPU the rate is CPU-bound, so the hot path is kept short: per-input state by
+    index, lookups done once (`_publishers`), the codec's struct path for signals (benchmarks/README.md,
+    `bench_emulator.py`, has the rates)."""
 
     def __init__(self, config: RunConfig, node: StepNode, watch: _Watch, wake_key: str) -> None:
         run = config.run_id
