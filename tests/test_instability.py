@@ -1,6 +1,6 @@
 """Tests of the instability monitor (hybridlab.analysis.instability) and of the solve that resolves it
-(monolithic.resolve_growth): a linear burst with a closed form, and the eigenvalue table of the burst (RS never,
-HS1 at t = 527.5, Omega = 1.75) from one solve of each to t = 530."""
+(monolithic.resolve_growth): a linear burst with a closed form, and the eigenvalue table of the burst
+(RS never, HS1 at t = 527.5, Omega = 1.75) from one solve of each to t = 530."""
 
 from __future__ import annotations
 

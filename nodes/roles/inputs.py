@@ -1,7 +1,8 @@
 """Interface signals over one lockstep step as polynomials in the time s in [0, dt] since t_k.
 
 A node holds an input at the two ends of its step when the producer stepped before it (interpolation)
-and only at t_k and earlier when the producer steps after it (extrapolation, the lockstep rule of docs/architecture.md).
+and only at t_k and earlier when the producer steps after it (extrapolation: the lockstep rule of
+docs/architecture.md).
 Each function returns coefficients c[0..5] of sum_j c_j s^j for every channel: shape (n, 6). A motion
 polynomial also gives the rate and acceleration that a node uses, so pose, rate and acceleration of a
 driven interface are always consistent.
