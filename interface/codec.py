@@ -341,7 +341,7 @@ _ENCODERS: dict[type, Callable[[Any], Any]] = {
 # whenever its bits are not all zero). decode reads a payload this way only if it is exactly that layout
 # (a known run id and joints, minimal varints, the tags in place, nothing after), so what it accepts is
 # the canonical encoding of what it returns; anything else takes the protobuf path and its checks.
-# (tests/test_interface.py compares both paths on random and on corrupted messages.)
+# (tests/interface/test_interface.py compares both paths on random and on corrupted messages.)
 
 _TAGGED_DOUBLE = struct.Struct("<Bd")
 _TAG_STEP, _TAG_T = (2 << 3) | 0, (3 << 3) | 1  # varint, fixed64

@@ -99,7 +99,8 @@ ACL_KEYS = ("hybridlab/**",)
 def access_control(writers: Sequence[str], readers: Sequence[str]) -> dict[str, Any]:
     """Zenoh's access_control block of a hybridlab router: default deny; `writers` may send and receive
     every message on hybridlab/**, `readers` only declare subscribers (ingress) and receive what they
-    subscribed to (egress). deploy/zenohd.json5 holds the same block (tests/test_security.py checks it)."""
+    subscribed to (egress). deploy/zenohd.json5 holds the same block (tests/interface/test_security.py
+    checks it)."""
     rules: list[dict[str, Any]] = []
     subjects: list[dict[str, Any]] = []
     policies: list[dict[str, Any]] = []

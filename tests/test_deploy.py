@@ -1,6 +1,6 @@
 """The container deployment (docker-compose.yml, Dockerfile, deploy/) checked as files, and the same
 router topology run with plain processes on loopback: a zenoh router and every lab role a client of it.
-(tests/test_security.py runs the deployment's router config, deploy/zenohd.json5, itself.)"""
+(tests/interface/test_security.py runs the deployment's router config, deploy/zenohd.json5, itself.)"""
 
 from __future__ import annotations
 

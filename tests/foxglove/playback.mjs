@@ -1,7 +1,7 @@
 // How Foxglove plays a hybridlab recording: read it with Foxglove's own MCAP libraries (@mcap/core's
 // indexed reader, @mcap/support's zstd and protobuf descriptors, protobufjs), messages in log-time order
 // as Foxglove's player takes them, every message decoded from the schema embedded in the file.
-// Usage: node tests/foxglove/playback.mjs FILE.mcap  -> one JSON line on stdout (tests/test_rerun.py).
+// Usage: node tests/foxglove/playback.mjs FILE.mcap  -> one JSON line on stdout (tests/view/test_rerun.py).
 import { open } from "node:fs/promises";
 import { McapIndexedReader } from "@mcap/core";
 import { loadDecompressHandlers, protobufFromBinaryDescriptor } from "@mcap/support";

@@ -11,7 +11,7 @@ from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.norms import error_norms
 from hybridlab.mechanics.parameters import CraneParameters
 
-FIGURE = Path(__file__).resolve().parents[1] / "docs" / "figures" / "delay.csv"
+FIGURE = Path(__file__).resolve().parents[2] / "docs" / "figures" / "delay.csv"
 
 
 def test_the_ats_lands_between_the_ideal_and_the_papers_actuator() -> None:

@@ -420,7 +420,7 @@ def test_the_ats_drift_flag_sets_the_lab_limit() -> None:
 
 def _readme_lab_example() -> str:
     """The `--lab FILE` example of the README, as it is written there."""
-    text = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
+    text = " ".join((Path(__file__).parents[2] / "README.md").read_text().split())
     start = text.index("`--lab FILE` sets them per channel")
     start = text.index('`{"default"', start) + 1
     return text[start : text.index("`", start)]

@@ -28,7 +28,7 @@ from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import substitute
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[3]
 SDOF = LinearStructure(c_C=(4.0,), c_P=0.5, m_P=0.2, Omega=11.0)  # an inertial specimen, near resonance
 
 

@@ -15,7 +15,7 @@ from hybridlab.errors import RunError
 from hybridlab.mechanics import servo_hydraulic as servo
 from hybridlab.nodes.roles.fmu import FmuUnit
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[3]
 
 
 def mapping(name: str, fmu_dir: Path, suffix: str = "", **parameters: float) -> FmuMapping:

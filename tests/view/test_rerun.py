@@ -556,7 +556,7 @@ def test_a_linear_run_is_viewed_and_streamed_live(tmp_path: Path) -> None:
 
 # ---- Foxglove: each step at its own time ----
 
-FOXGLOVE = Path(__file__).parent / "foxglove"
+FOXGLOVE = Path(__file__).resolve().parents[1] / "foxglove"
 
 
 @pytest.mark.skipif(

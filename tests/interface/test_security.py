@@ -36,7 +36,7 @@ from hybridlab.interface.transport import (
 )
 
 LAB, GUEST = ("lab", "lab-secret-1"), ("guest", "guest-secret-2")
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DEPLOY_CONFIG = REPO / "deploy" / "zenohd.json5"
 MAKE_SECRETS = REPO / "deploy" / "make-secrets.sh"
 DELIVERY_WAIT = 20.0  # s for a writer's put to reach the subscribers through the router

@@ -17,7 +17,7 @@ from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
 from hybridlab.nodes.roles.fmu import resolve_run
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 
 
 def specimen(fmu: Path, **changes: Any) -> dict[str, Any]:
