@@ -57,7 +57,7 @@ _FD_STEP = float(np.finfo(float).eps) ** 0.5  # forward differences: relative er
     ),
     cache=True,
 )
-def _jacobians(fun, t, y, p, scale, out):  # type: ignore[no-untyped-def]
+def _jacobians(fun, t, y, p, scale, out):
     """out[k] = df/dy at (t[k], y[k]) by forward differences with h_j = sqrt(eps) max(|y_j|, scale)."""
     n = y.shape[1]
     yy = np.empty(n)

@@ -185,4 +185,4 @@ def spectrum_peaks(
 def clamped(params: CraneParameters, factor: float = 1e6) -> CraneParameters:
     """The same crane with its support structure made `factor` times stiffer (a clamped base)."""
     K = tuple(k * factor for k in params.stiffness.K)
-    return replace(params, stiffness=replace(params.stiffness, K=K))  # type: ignore[arg-type]
+    return replace(params, stiffness=replace(params.stiffness, K=K))

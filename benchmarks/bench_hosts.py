@@ -425,6 +425,6 @@ def main() -> int:
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "relay":
-        relay([tuple(r) for r in json.loads(sys.argv[2])], float(sys.argv[3]))  # type: ignore[misc]
+        relay([tuple(r) for r in json.loads(sys.argv[2])], float(sys.argv[3]))
     else:
         sys.exit(main())

@@ -111,7 +111,7 @@ def member(me: int, steps: int, eps: list[str], work: float, mode: str) -> None:
             time.sleep(0.01)
         time.sleep(0.5)
 
-        def recv():  # type: ignore[no-untyped-def]
+        def recv():
             if spin:
                 end = time.perf_counter() + 0.01
                 while time.perf_counter() < end:

@@ -96,7 +96,7 @@ def main() -> None:
     print(f"wrote {args.out.with_suffix('.csv')}")
 
 
-def _dop853(sys_, p, t, y0, col):  # type: ignore[no-untyped-def]
+def _dop853(sys_, p, t, y0, col):
     """The cable's stretch rate from y0 at t[0] by scipy's DOP853 (rtol 1e-10, atol 1e-12) at t."""
     from scipy.integrate import solve_ivp
 

@@ -117,7 +117,7 @@ def replay_command(args: argparse.Namespace) -> int:
     return EXIT_ABORTED if result.diverged else 0
 
 
-def add_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_parsers(sub: argparse._SubParsersAction) -> None:
     """The subcommands record, recover and replay."""
 
     def zenoh_args(p: argparse.ArgumentParser) -> None:
@@ -129,7 +129,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
             "--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="connect endpoint"
         )
 
-    def positive(name: str):  # type: ignore[no-untyped-def]
+    def positive(name: str):
         def parse(text: str) -> float:
             try:
                 v = float(text)

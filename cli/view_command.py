@@ -34,7 +34,7 @@ def _rrd(text: str) -> Path:
     return path
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """The subcommand `view`."""
     v = sub.add_parser("view", help="show a recorded run in Rerun (or --save it as an .rrd file)")
     v.add_argument("file", type=Path, help="the run's MCAP recording (runs/<id>/run.mcap)")

@@ -121,7 +121,7 @@ def _stages(split: Split) -> list[Stage]:
     stages: list[Stage] = []
     for role in ("computational", "physical"):
         own = tuple(j for j, c, f in sides if role in (c, f) and j not in late.get(role, []))
-        stages.append(Stage(role, own if role in late else ()))  # type: ignore[arg-type]
+        stages.append(Stage(role, own if role in late else ()))
         driven = tuple(j for j, commander, _ in sides if commander == role)
         if driven:
             stages.append(Stage("actuator", driven))
@@ -152,7 +152,7 @@ def plan_of(system: str) -> Plan:
             ("actuator", follower, "achieved"),
             (follower, commander, "measured_force"),
         ):
-            streams.setdefault(key, []).append(joint)  # type: ignore[arg-type]
+            streams.setdefault(key, []).append(joint)
     signals = []
     for (p, c, k), joints in streams.items():
         ps = {stage_of(p, j) for j in joints}

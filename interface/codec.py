@@ -590,7 +590,7 @@ def decode(kind: str, payload: bytes | bytearray | memoryview | SupportsToBytes)
     if layout is not None:
         msg = layout.decode(payload)
         if msg is not None:
-            return msg  # type: ignore[no-any-return]
+            return msg
     return _decode_pb(kind, decoder, payload)
 
 

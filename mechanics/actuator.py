@@ -57,7 +57,7 @@ def initial_state(act: Actuator, u_c: np.ndarray, v_c: np.ndarray) -> np.ndarray
 
 
 @njit(cache=True)
-def _derivatives(coef, s, u_p, w, z, a, du, dw, dz):  # type: ignore[no-untyped-def]
+def _derivatives(coef, s, u_p, w, z, a, du, dw, dz):
     m_a, c_a, k_a, k_p, k_i = a[0], a[1], a[2], a[3], a[4]
     for i in range(u_p.shape[0]):
         u_c = 0.0
@@ -71,7 +71,7 @@ def _derivatives(coef, s, u_p, w, z, a, du, dw, dz):  # type: ignore[no-untyped-
 
 
 @njit(cache=True)
-def advance(dt, m, x, coef, a, acc):  # type: ignore[no-untyped-def]
+def advance(dt, m, x, coef, a, acc):
     """Every channel's PI loop and actuator over one step: classical RK4 in m equal sub-steps.
 
     x: (3, n) = (u_p, w, z) per channel, updated in place; coef: (n, 6) command polynomial in the time

@@ -68,8 +68,8 @@ def build_body(members: tuple[str, ...]) -> Body:
     for m in members:
         i = MEMBERS.index(m)
         if pose is None and i > 0:  # the joint upstream of this body is cut: its pose is free
-            pose = tuple(kin.add(FREE_BASE[JOINTS[i - 1]]))  # type: ignore[assignment]
-            ports[JOINTS[i - 1]] = pose  # type: ignore[assignment]
+            pose = tuple(kin.add(FREE_BASE[JOINTS[i - 1]]))
+            ports[JOINTS[i - 1]] = pose
         if m == "support":
             pose = sub.support(kin, e)
         elif m == "cabin":

@@ -31,7 +31,7 @@ SIDE_C, SIDE_P = 0, 1
 
 
 @njit(cache=True)
-def excitation(t, p, f):  # type: ignore[no-untyped-def]
+def excitation(t, p, f):
     """Adds the excitation's force at time t [s] to f[n] [N]: amplitude cos(Omega t) on mass
     force_at, or a ground displacement amplitude cos(Omega t) [m] through k_1 and c_1."""
     a, w = p[10], p[11]
@@ -42,7 +42,7 @@ def excitation(t, p, f):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def chain_forces(x, v, p, f):  # type: ignore[no-untyped-def]
+def chain_forces(x, v, p, f):
     """Writes the springs' and dampers' forces on the C masses into f[n] [N]."""
     n = x.shape[0]
     f[0] = -p[5] * x[0] - p[3] * v[0]
@@ -53,7 +53,7 @@ def chain_forces(x, v, p, f):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def evaluate_C(t, y, p, inp, madd, dy, lam, cmd):  # type: ignore[no-untyped-def]
+def evaluate_C(t, y, p, inp, madd, dy, lam, cmd):
     """Writes dy[2n + 9], cmd[9] (lam is empty): the chain with -inp[0] on its last mass."""
     n = int(p[0])
     x = y[0:n]
@@ -85,7 +85,7 @@ def evaluate_C(t, y, p, inp, madd, dy, lam, cmd):  # type: ignore[no-untyped-def
 
 
 @njit(cache=True)
-def evaluate_P(t, y, p, inp, madd, dy, lam, cmd):  # type: ignore[no-untyped-def]
+def evaluate_P(t, y, p, inp, madd, dy, lam, cmd):
     """Writes dy[2] and lam[3]: x_P driven to inp's pose, the load cell's reaction."""
     wc = p[19]
     a = inp[6] - 2.0 * wc * (y[1] - inp[3]) - wc * wc * (y[0] - inp[0])
@@ -97,7 +97,7 @@ def evaluate_P(t, y, p, inp, madd, dy, lam, cmd):  # type: ignore[no-untyped-def
 
 
 @njit(cache=True)
-def evaluate(side, t, y, p, inp, madd, dy, lam, cmd):  # type: ignore[no-untyped-def]
+def evaluate(side, t, y, p, inp, madd, dy, lam, cmd):
     if side == SIDE_C:
         evaluate_C(t, y, p, inp, madd, dy, lam, cmd)
     else:
@@ -105,7 +105,7 @@ def evaluate(side, t, y, p, inp, madd, dy, lam, cmd):  # type: ignore[no-untyped
 
 
 @njit(cache=True)
-def inputs_at(coef, s, inp, nf):  # type: ignore[no-untyped-def]
+def inputs_at(coef, s, inp, nf):
     """inp at time s into the step from coef; the first 3 nf rows are poses (value, rate, accel.)."""
     for r in range(coef.shape[0]):
         v = 0.0
@@ -125,7 +125,7 @@ def inputs_at(coef, s, inp, nf):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def advance(side, t0, dt, m, y, p, coef, madd, lam, cmd, n_input):  # type: ignore[no-untyped-def]
+def advance(side, t0, dt, m, y, p, coef, madd, lam, cmd, n_input):
     """Classical RK4 in m equal sub-steps over [t0, t0 + dt], y updated in place; lam and cmd are the
     outputs at t0 + dt with the inputs there (as the generated modules' advance)."""
     nf = 1 if side == SIDE_P else 0
@@ -161,7 +161,7 @@ def advance(side, t0, dt, m, y, p, coef, madd, lam, cmd, n_input):  # type: igno
 
 
 @njit(cache=True)
-def energy_C(x, v, p):  # type: ignore[no-untyped-def]
+def energy_C(x, v, p):
     """(T, U) [J] of the C chain at positions x[n], rates v[n]."""
     n = x.shape[0]
     T = 0.0
@@ -174,7 +174,7 @@ def energy_C(x, v, p):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def energy_P(x, v, p):  # type: ignore[no-untyped-def]
+def energy_P(x, v, p):
     """(T, U) [J] of the specimen at x_P, x_P'."""
     return 0.5 * p[7] * v * v, 0.5 * p[9] * x * x
 
@@ -204,10 +204,10 @@ class LinearNode:
         self.NQ = len(self.COORDINATES)
         self.N_COEF = 3
 
-    def evaluate(self, t, y, p, inp, madd, dy, lam, cmd) -> None:  # type: ignore[no-untyped-def]
+    def evaluate(self, t, y, p, inp, madd, dy, lam, cmd) -> None:
         evaluate(self.side, t, y, p, inp, madd, dy, lam, cmd)
 
-    def advance(self, t0, dt, m, y, p, coef, madd, lam, cmd) -> None:  # type: ignore[no-untyped-def]
+    def advance(self, t0, dt, m, y, p, coef, madd, lam, cmd) -> None:
         advance(self.side, t0, dt, m, y, p, coef, madd, lam, cmd, self.N_INPUT)
 
     def energy(self, t: float, y: np.ndarray, p: np.ndarray) -> tuple[float, float]:

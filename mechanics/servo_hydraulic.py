@@ -101,7 +101,7 @@ def rest_on_ramp(A: np.ndarray, B: np.ndarray, u0: float, v0: float) -> np.ndarr
 
 
 @njit(cache=True)
-def _rates(A, B, coef, s, x, dx):  # type: ignore[no-untyped-def]
+def _rates(A, B, coef, s, x, dx):
     n_state, n = x.shape
     for i in range(n):
         u = 0.0
@@ -115,7 +115,7 @@ def _rates(A, B, coef, s, x, dx):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def advance(dt, m, x, coef, A, B, C, out):  # type: ignore[no-untyped-def]
+def advance(dt, m, x, coef, A, B, C, out):
     """Every channel's loop over one step: classical RK4 in m equal sub-steps.
 
     x: (5, n) states, updated in place; coef: (n, 6) desired-stroke polynomial in the time s since the

@@ -254,7 +254,7 @@ def record(
 
 
 def _drain(
-    subs: list[zenoh.Subscriber],  # type: ignore[type-arg]
+    subs: list[zenoh.Subscriber],
     writer: RunWriter,
     stats: RecordStats,
     tracker: _Tracker,

@@ -74,7 +74,7 @@ def _one(config: RunConfig) -> DelayPoint:
         norms = linear_errors(config, traj.t, traj.states["computational"][:, config.structure.n - 1])
     else:
         reference = _reference(config.params, config.duration, config.dt_out)
-        norms = error_norms(reference, traj.solution()).final()  # type: ignore[arg-type]
+        norms = error_norms(reference, traj.solution()).final()
     if not all(math.isfinite(v) for v in norms.values()):
         return DelayPoint(ch.delay, ch.compensation, {}, "non-finite norms")
     return DelayPoint(ch.delay, ch.compensation, norms)

@@ -247,8 +247,8 @@ class LiveView:
                     continue
                 if m.run_id != run:
                     continue
-                values = np.asarray(m.values)  # type: ignore[attr-defined]
-                for i, joint in enumerate(m.joints):  # type: ignore[attr-defined]
+                values = np.asarray(m.values)
+                for i, joint in enumerate(m.joints):
                     self._signals.setdefault((kind, joint), _Signals()).rows.setdefault(
                         m.step, (m.t, values[i])
                     )

@@ -46,12 +46,12 @@ class InterfaceSignals:
                 m = codec.decode(kind, payload)
             except CodecError:
                 continue
-            values = np.asarray(m.values)  # type: ignore[union-attr]
-            for i, joint in enumerate(m.joints):  # type: ignore[union-attr]
+            values = np.asarray(m.values)
+            for i, joint in enumerate(m.joints):
                 rows = self.rows.get((kind, joint))
-                if rows is not None and 0 <= m.step < len(rows):  # type: ignore[union-attr]
-                    rows[m.step] = values[i, :POSE]  # type: ignore[union-attr]
-                    self.seen[kind, joint][m.step] = True  # type: ignore[union-attr]
+                if rows is not None and 0 <= m.step < len(rows):
+                    rows[m.step] = values[i, :POSE]
+                    self.seen[kind, joint][m.step] = True
 
     def complete(self) -> bool:
         """True once every step of every signal has arrived."""

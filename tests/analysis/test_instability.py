@@ -29,7 +29,7 @@ BURST = np.array([60.0, 1.0, 1.3, -60.0, 2000.0])  # Re lambda +60 /s on [1, 1.3
 
 
 @njit(FUN_SIGNATURE)
-def burst_rhs(t, y, p, out):  # type: ignore[no-untyped-def]
+def burst_rhs(t, y, p, out):
     """z' = (sigma(t) + i omega) z in (y0, y1); y2' = cos t (an eigenvalue 0, slower than any window)."""
     sigma = p[0] if p[1] <= t <= p[2] else p[3]
     out[0] = sigma * y[0] - p[4] * y[1]
@@ -45,24 +45,24 @@ BURST_SYSTEM = SimpleNamespace(
 def test_a_burst_with_a_closed_form() -> None:
     t = np.linspace(0.0, 10.0, 1001)
     y = np.column_stack([np.ones_like(t), np.zeros_like(t), np.sin(t)])  # linear: J is y-independent
-    rep = monitor_states(BURST_SYSTEM, BURST, t, y)  # type: ignore[arg-type]
+    rep = monitor_states(BURST_SYSTEM, BURST, t, y)
     (w,) = rep.windows
     assert w.start == pytest.approx(1.0, abs=0.01) and w.end == pytest.approx(1.3, abs=0.01)
     assert w.growth_rate == pytest.approx(60.0, rel=1e-4) and w.frequency == pytest.approx(2000.0, rel=1e-6)
     assert w.growth_integral == pytest.approx(18.0, rel=0.05)  # 60 /s over 0.3 s, edges to the grid
     assert w.recovery == pytest.approx(1.6, abs=0.05)  # back after 0.3 s more at -60 /s (observed 1.64)
     assert rep.samples < 0.3 * t.size  # bisection: far from every output sampled
-    g, omega = fast_growth(BURST_SYSTEM, BURST, t[:3], y[:3])  # type: ignore[arg-type]
+    g, omega = fast_growth(BURST_SYSTEM, BURST, t[:3], y[:3])
     assert np.allclose(g, -60.0, rtol=1e-4) and np.allclose(omega, 2000.0, rtol=1e-6)
-    assert not monitor_states(BURST_SYSTEM, BURST, t, y, min_frequency=3000.0).windows  # type: ignore[arg-type]
+    assert not monitor_states(BURST_SYSTEM, BURST, t, y, min_frequency=3000.0).windows
 
 
 def test_bad_input_raises_config_error() -> None:
     t = np.linspace(0.0, 1.0, 11)
     with pytest.raises(ConfigError, match="coarse_step"):
-        monitor_states(BURST_SYSTEM, BURST, t, np.zeros((11, 3)), coarse_step=0.0)  # type: ignore[arg-type]
+        monitor_states(BURST_SYSTEM, BURST, t, np.zeros((11, 3)), coarse_step=0.0)
     with pytest.raises(ConfigError, match="expected"):
-        monitor_states(BURST_SYSTEM, BURST, t, np.zeros((10, 3)))  # type: ignore[arg-type]
+        monitor_states(BURST_SYSTEM, BURST, t, np.zeros((10, 3)))
 
 
 def test_origin_is_the_structure_only_where_rs_has_the_mode_at_the_same_time() -> None:

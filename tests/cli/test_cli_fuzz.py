@@ -176,7 +176,7 @@ def test_no_command_line_gives_a_traceback(
         err = capsys.readouterr().err
         context = f"hybridlab {' '.join(map(repr, argv))} (env {env}): exit {code}, stderr {err!r}"
         assert code in outcomes, context
-        outcomes[code] += 1  # type: ignore[index]
+        outcomes[code] += 1
         if code in (2, 3):
             lines = [ln for ln in err.splitlines() if ln.strip()]
             assert len(lines) == 1 and lines[0].startswith("hybridlab: "), context

@@ -207,7 +207,7 @@ def test_signals_written_with_struct_are_the_protobuf_runtimes_bytes(
     assert payload == codec._enc_signal(msg).SerializeToString()
     back = codec.decode(kind, payload)
     assert back == msg == _via_protobuf(kind, payload)
-    assert back.values.flags.writeable and back.values.flags.c_contiguous  # type: ignore[union-attr]
+    assert back.values.flags.writeable and back.values.flags.c_contiguous
     every_field = step > 0 and t > 0 and 0.0 not in msg.values.tolist()[0] + msg.values.tolist()[-1]
     assert (codec._LAYOUTS[kind].decode(payload) is not None) == every_field  # the struct path took it
 
@@ -278,7 +278,7 @@ def test_decode_errors_are_one_line_and_name_the_problem() -> None:
     ):
         codec.decode("x", b"")
     with pytest.raises(CodecError, match=r"payload is a str \(expected bytes\)"):
-        codec.decode("command", "abc")  # type: ignore[arg-type]
+        codec.decode("command", "abc")
     with pytest.raises(CodecError, match=r"^not a valid hybridlab\.v1\.Command: .*"):
         codec.decode("command", b"\xff\xff\xff")
 
@@ -318,12 +318,12 @@ BAD_MESSAGES: list[tuple[Callable[[], object], str]] = [
 @pytest.mark.parametrize(("make", "match"), BAD_MESSAGES)
 def test_encode_rejects_bad_messages_with_config_error(make: Callable[[], object], match: str) -> None:
     with pytest.raises(ConfigError, match=match) as info:
-        codec.encode(make())  # type: ignore[arg-type]
+        codec.encode(make())
     assert "\n" not in str(info.value)
 
 
 def test_encode_accepts_lists_and_other_float_arrays() -> None:
-    msg = Command(RUN, np.int64(5), 0.05, ["base"], [[1, 2, 3, 4, 5, 6]])  # type: ignore[arg-type]
+    msg = Command(RUN, np.int64(5), 0.05, ["base"], [[1, 2, 3, 4, 5, 6]])
     back = codec.decode("command", codec.encode(msg))
     assert back.step == 5 and back.joints == ("base",)
     np.testing.assert_array_equal(back.values, [[1, 2, 3, 4, 5, 6]])
@@ -492,7 +492,7 @@ def test_zenoh_config_sets_what_the_run_needs() -> None:
 )
 def test_zenoh_config_rejects_bad_values(kwargs: dict[str, object], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
-        transport.zenoh_config(**kwargs)  # type: ignore[arg-type]
+        transport.zenoh_config(**kwargs)
 
 
 def test_block_publisher_delivers_1000_commands_in_order() -> None:
@@ -518,7 +518,7 @@ def test_block_publisher_delivers_1000_commands_in_order() -> None:
                 time.sleep(0.0005)
                 continue
             assert keys.parse(str(sample.key_expr)).kind == "command"
-            got.append(codec.decode("command", sample.payload.to_bytes()))  # type: ignore[arg-type]
+            got.append(codec.decode("command", sample.payload.to_bytes()))
         assert [msg.step for msg in got] == list(range(1000))
         assert bits(np.concatenate([msg.values for msg in got])) == bits(rows)
         assert sender.info.zid() in receiver.info.peers_zid()
@@ -554,7 +554,7 @@ def test_router_mode_routes_between_clients() -> None:
         got: list[int] = []
 
         def on_sample(sample: zenoh.Sample) -> None:
-            got.append(codec.decode("done", sample.payload.to_bytes()).step)  # type: ignore[union-attr]
+            got.append(codec.decode("done", sample.payload.to_bytes()).step)
             if len(got) == 10:
                 done.set()
 

@@ -42,7 +42,7 @@ def config(structure: LinearStructure, duration: float, delay: float = 0.0, **kw
         duration=duration,
         dt_out=0.01,
         lab=lab,
-        **kw,  # type: ignore[arg-type]
+        **kw,
     )
 
 

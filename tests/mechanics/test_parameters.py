@@ -26,7 +26,7 @@ def test_defaults_are_the_papers_values(paper: CraneParameters) -> None:
 
 def test_frozen(paper: CraneParameters) -> None:
     with pytest.raises(dataclasses.FrozenInstanceError):
-        paper.g = 1.0  # type: ignore[misc]
+        paper.g = 1.0
 
 
 def test_every_problem_is_listed_at_once() -> None:

@@ -492,7 +492,7 @@ def test_a_slow_disk_loses_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPat
 
     def write(self: RunWriter, *args: object) -> None:
         time.sleep(1e-4)  # a disk that takes 0.1 ms a message
-        slow_write(self, *args)  # type: ignore[arg-type]
+        slow_write(self, *args)
 
     monkeypatch.setattr(RunWriter, "write", write)
     run, endpoint, n = "synthetic-slow", free_tcp_endpoint(), 4_000

@@ -71,7 +71,7 @@ def test_plans_of_every_system() -> None:
     assert lagged == {("measured_force", ("base",)), ("measured_force", ("boom",))}
 
 
-def test_config_lists_every_problem_and_round_trips(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_config_lists_every_problem_and_round_trips(tmp_path) -> None:
     with pytest.raises(ConfigError) as e:
         RunConfig(run_id="bad/id", system="HS9", dt=-1.0, extrapolation=5)
     text = str(e.value)

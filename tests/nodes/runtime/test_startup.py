@@ -39,7 +39,7 @@ def _start_roles(
 
     def serve(role: str) -> None:
         try:
-            run_node(confs[role], cfg, lambda: build(role), role)  # type: ignore[arg-type]
+            run_node(confs[role], cfg, lambda: build(role), role)
         except BaseException as e:  # collected for the test to look at
             errors[role] = e
 
@@ -62,7 +62,7 @@ def test_a_role_slow_to_start_is_waited_for_and_reported_as_starting() -> None:
 
     threads, errors = _start_roles(cfg, confs, build)
     said: list[str] = []
-    traj = run_coordinator(confs["coordinator"], cfg, status=said.append)  # type: ignore[arg-type]
+    traj = run_coordinator(confs["coordinator"], cfg, status=said.append)
     for t in threads:
         t.join(20)
     assert not errors
@@ -85,7 +85,7 @@ def test_a_role_that_dies_while_starting_is_named_within_seconds() -> None:
     threads, errors = _start_roles(cfg, confs, build)
     began = time.monotonic()
     with pytest.raises(AbortError) as info:
-        run_coordinator(confs["coordinator"], cfg)  # type: ignore[arg-type]
+        run_coordinator(confs["coordinator"], cfg)
     took = time.monotonic() - began
     for t in threads:
         t.join(20)
