@@ -145,6 +145,24 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"hybridlab {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
+    _add_simulate(sub)
+    _add_modes(sub)
+    _add_sweep(sub)
+    _add_run(sub)
+    _add_delays(sub)
+    _add_node(sub)
+    _add_router(sub)
+    add_record_parsers(sub)  # record, recover, replay
+    add_view_parser(sub)  # view
+    add_compile_parser(sub)  # compile
+
+    d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
+    d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
+    return ap
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab simulate`: one monolithic run and its norms."""
     s = sub.add_parser("simulate", help="monolithic run of one system and the paper's error norms against RS")
     s.add_argument("--system", default="HS1", help="RS, HS1, HS2 or HS3 (default HS1)")
     s.add_argument(
@@ -161,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, help="save the time series (.npz or .csv)")
     _solver_args(s)
 
+
+def _add_modes(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab modes`: linear modes and free-vibration peaks."""
     m = sub.add_parser("modes", help="linear modes about static equilibrium and the free-vibration peaks")
     m.add_argument("--system", default="RS", help="RS, HS1, HS2 or HS3 (default RS)")
     m.add_argument(
@@ -169,6 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--peaks", type=_whole("--peaks", least=1), default=8, help="number of spectrum peaks (8)")
     m.add_argument("--json", action="store_true", help="print as JSON")
 
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab sweep`: the frequency sweep, its table, figures and report."""
     w = sub.add_parser("sweep", help="the paper's frequency sweep on Dask: norms table, Figs. 8-16, report")
     w.add_argument("--systems", default="RS,HS1,HS2,HS3", help="systems to run (RS is always the reference)")
     w.add_argument(
@@ -212,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     # under 10 minutes on 2 cores (README); analysis.sweep.RunSettings has the same
     _solver_args(w, rtol=1e-5, atol=1e-7)
 
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab run`: the distributed emulator."""
     r = sub.add_parser("run", help="the distributed emulator: every lab role its own zenoh process")
     r.add_argument("--system", default="HS1", help="RS, HS1, HS2, HS3, or linear (default HS1)")
     r.add_argument(
@@ -301,6 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_lab_args(r)
 
+
+def _add_delays(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab delays`: the delay study."""
     d = sub.add_parser(
         "delays", help="error norms against a lab's transport delay, with and without compensation"
     )
@@ -329,9 +359,15 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--structure", type=Path, metavar="FILE", help="with --system linear: its JSON (N15)")
     add_lab_args(d, delay=False)
 
+
+def _add_node(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab node`: one lab role as this process."""
     n = sub.add_parser("node", help="one lab role as this process (for other machines, docker-compose)")
     role_process.add_arguments(n, listen_help=PEER_LISTEN_HELP)
 
+
+def _add_router(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab router`: a zenoh router as a plain process."""
     z = sub.add_parser("router", help="a zenoh router as a plain process (Python session in router mode)")
     z.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
     z.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="other routers")
@@ -342,14 +378,6 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument(
         "--readers", default="", help="users of --users-file allowed only to subscribe to hybridlab/**"
     )
-
-    add_record_parsers(sub)  # record, recover, replay
-    add_view_parser(sub)  # view
-    add_compile_parser(sub)  # compile
-
-    d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
-    d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
-    return ap
 
 
 def _negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
