@@ -209,6 +209,7 @@ def pole_near(structure: LinearStructure, tau: float, guess: complex, G0: Transf
     """The pole of the hybrid loop with delay tau [s] nearest `guess` (secant iteration on
     `characteristic`): its real part is the growth rate [1/s] of that mode, its imaginary part the
     frequency [rad/s]."""
+
     def f(s: complex) -> complex:
         return complex(characteristic(structure, np.asarray(s), tau, G0))
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hybridlab.analysis.monolithic import Solution
+from hybridlab.analysis.step_times import StepTimes
 from hybridlab.config.run import RunConfig
 from hybridlab.mechanics.systems import system_of
 
@@ -25,6 +26,9 @@ class Trajectory:
     #: per cut joint, the command and achieved pose (n, 3) at steps 0..n-1 (JointSignals), for the
     #: criteria J1-J3 and TI; empty where the run's messages were not gathered (in process)
     signals: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: the distribution of the wall time of a step, from the first stage's publish times (None: not
+    #: gathered, in process)
+    step_times: StepTimes | None = None
 
     def solution(self) -> Solution:
         """The run as a `Solution` of its system (q, qd, actuator states) with every observable."""

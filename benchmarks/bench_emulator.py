@@ -46,7 +46,6 @@ def measure(system: str, duration: float) -> int:
     from hybridlab.nodes.runtime.launcher import launch
     from hybridlab.nodes.runtime.shell import DEFAULT_SLICE_US, NODE_SLICE_ENV
     from hybridlab.recorder.process import command as recorder_command
-    from hybridlab.recorder.step_times import file_step_times
 
     cfg = RunConfig(run_id=f"bench-{os.getpid()}-{system}", system=system, duration=duration)
     with tempfile.TemporaryDirectory() as tmp:
@@ -54,7 +53,7 @@ def measure(system: str, duration: float) -> int:
         res = launch(cfg, Path(tmp), recorder=recorder_command)  # with the MCAP recorder attached
         total = time.perf_counter() - t0
         mcap = (res.run_dir / "run.mcap").stat().st_size
-        step_times = file_step_times(res.run_dir / "run.mcap", cfg)
+        step_times = res.trajectory.step_times
         bare = launch(cfg.with_changes(run_id=f"{cfg.run_id}-bare"), Path(tmp))
     dist = cfg.steps / res.trajectory.wall_time
     dist_bare = cfg.steps / bare.trajectory.wall_time

@@ -30,7 +30,6 @@ from hybridlab.nodes.roles.fmu import resolve_run
 from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.nodes.runtime.warmup import is_compiled
 from hybridlab.recorder import process as recorder_process
-from hybridlab.recorder.step_times import file_step_times
 
 if TYPE_CHECKING:
     from hybridlab.analysis.monolithic import Solution
@@ -252,7 +251,7 @@ def run_command(args: argparse.Namespace) -> int:
     mcap = res.run_dir / "run.mcap"
     if references.thread.is_alive():
         print("computing the monolithic references (the first run also compiles the solver)", file=sys.stderr)
-    result = summarise(config, traj, traj.signals, references.get(), file_step_times(mcap, config))
+    result = summarise(config, traj, traj.signals, references.get(), traj.step_times)
     print(summary_text(result))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))

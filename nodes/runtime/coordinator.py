@@ -186,8 +186,8 @@ def run_coordinator(
         states[r] = np.array([got[k] for k in range(0, n * every, every)])
     overruns = max((d.overruns for d in board.done.values()), default=0)
     with board.lock:
-        joint_signals = signals.joint_signals()
-    return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns, joint_signals)
+        joint_signals, step_times = signals.joint_signals(), signals.step_times()
+    return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns, joint_signals, step_times)
 
 
 def _culprit(stalls: dict[str, tuple[str, int, str, float]]) -> AbortError:
