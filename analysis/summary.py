@@ -202,10 +202,12 @@ def summarise(
     already solved (else they are solved here). A partial trajectory (a recording's, fewer `steps`
     than config.steps) is compared over its own length. The monolithic system is the paper's best
     case: its PI + spring-mass-damper actuator and no lab imperfections, whatever the run's lab.
-    `step_times`: the distribution of the wall time of a step, if known.
+    `step_times`: the distribution of the wall time of a step; by default the trajectory's.
     """
     if signals is None:
         signals = traj.signals
+    if step_times is None:
+        step_times = traj.step_times
     steps = int(getattr(traj, "steps", config.steps))  # a RecordedTrajectory's own length
     duration = config.duration if steps == config.steps else config.t(steps)
     base = RunSummary(

@@ -251,7 +251,7 @@ def run_command(args: argparse.Namespace) -> int:
     mcap = res.run_dir / "run.mcap"
     if references.thread.is_alive():
         print("computing the monolithic references (the first run also compiles the solver)", file=sys.stderr)
-    result = summarise(config, traj, traj.signals, references.get(), traj.step_times)
+    result = summarise(config, traj, references=references.get())
     print(summary_text(result))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))

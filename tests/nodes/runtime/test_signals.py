@@ -1,5 +1,6 @@
-"""The per-step interface signals a run gathers from the nodes' batches are the recording's, bit for bit,
-and a run without a recorder has them too (its summary's J1-J3 and TI are not n/a)."""
+"""The per-step interface signals and step times a run gathers from the nodes' batches are the
+recording's, bit for bit, and a run without a recorder has them too (its summary's J1-J3 and TI are not
+n/a, and it has a step-time line)."""
 
 from __future__ import annotations
 
@@ -16,12 +17,16 @@ from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import step_signals
+from hybridlab.recorder.step_times import recorded_step_times
 
 
 def test_gathered_signals_equal_the_recordings_and_need_no_recorder(tmp_path: Path) -> None:
     cfg = RunConfig(run_id=f"sig-{os.getpid()}", system="HS3", duration=0.1, dt_out=0.01)
     res = launch(cfg, tmp_path, recorder=recorder_command)
-    recorded = step_signals(read_run(res.run_dir / "run.mcap"))
+    rec = read_run(res.run_dir / "run.mcap")
+    assert res.trajectory.step_times is not None
+    assert res.trajectory.step_times == recorded_step_times(rec, cfg)
+    recorded = step_signals(rec)
     gathered = res.trajectory.signals
     assert set(gathered) == set(recorded) == {"base", "boom"}
     for joint, (cmd, ach) in recorded.items():
@@ -35,6 +40,7 @@ def test_gathered_signals_equal_the_recordings_and_need_no_recorder(tmp_path: Pa
     text = summary_of(bare, res.trajectory, res.trajectory.signals)
     row = next(line for line in text.splitlines() if line.startswith("base.x"))
     assert "n/a" not in row, row
+    assert "step time" in text
 
 
 def summary_of(*args: Any) -> str:
