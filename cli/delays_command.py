@@ -6,8 +6,7 @@ from __future__ import annotations
 import argparse
 import time
 
-from hybridlab.cli.lab_args import lab_from_args
-from hybridlab.cli.run_command import structure_from_args
+from hybridlab.cli.lab_args import lab_from_args, structure_from_args
 from hybridlab.config.lab import COMPENSATORS
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError

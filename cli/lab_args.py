@@ -1,4 +1,5 @@
-"""Command-line flags for a lab's imperfections (`hybridlab.config.lab`), shared by `run` and `delays`."""
+"""Command-line flags shared by `run` and `delays`: a lab's imperfections (`hybridlab.config.lab`) and
+the linear structure (`--system linear`, `--structure`)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ from pathlib import Path
 
 from hybridlab.config.fmu_mapping import FmuMapping
 from hybridlab.config.lab import ACTUATORS, COMPENSATORS, Lab
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
 from hybridlab.jsonfile import read_json
+from hybridlab.mechanics.linear import LinearStructure
 
 
 def add_lab_args(p: argparse.ArgumentParser, *, delay: bool = True) -> None:
@@ -94,3 +97,17 @@ def lab_from_args(args: argparse.Namespace) -> Lab:
         except ConfigError as e:
             raise ConfigError(str(e).replace("lab.ats_drift ", "--ats-drift ")) from None
     return lab
+
+
+def structure_from_args(args: argparse.Namespace) -> LinearStructure | None:
+    """The linear structure of `--system linear` (its defaults, or `--structure FILE`); None otherwise."""
+
+    path = getattr(args, "structure", None)
+    if args.system != "linear":
+        if path is not None:
+            raise ConfigError(f"--structure {path}: only for --system linear, not {args.system!r}")
+        return None
+    if path is None:
+        return LinearStructure()
+    data = read_json(path, "--structure")
+    return RunConfig.from_dict({"run_id": "x", "system": "linear", "structure": data}).structure

@@ -17,14 +17,12 @@ import zenoh
 from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.summary import summarise
 from hybridlab.cli.compile_command import compile_solver
-from hybridlab.cli.lab_args import lab_from_args
+from hybridlab.cli.lab_args import lab_from_args, structure_from_args
 from hybridlab.cli.summary_text import summary_text
 from hybridlab.config.fmu_mapping import FmuMapping
 from hybridlab.config.run import Limits, RunConfig, default_max_kinetic_energy, new_run_id
-from hybridlab.errors import EXIT_ABORTED, AbortError, ConfigError
+from hybridlab.errors import EXIT_ABORTED, AbortError
 from hybridlab.interface.transport import Security, zenoh_config
-from hybridlab.jsonfile import read_json
-from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.nodes.roles.fmu import resolve_run
 from hybridlab.nodes.runtime.launcher import launch
@@ -142,20 +140,6 @@ class _Bar:
     def close(self) -> None:
         if self.tty:
             print(file=sys.stderr)
-
-
-def structure_from_args(args: argparse.Namespace) -> LinearStructure | None:
-    """The linear structure of `--system linear` (its defaults, or `--structure FILE`); None otherwise."""
-
-    path = getattr(args, "structure", None)
-    if args.system != "linear":
-        if path is not None:
-            raise ConfigError(f"--structure {path}: only for --system linear, not {args.system!r}")
-        return None
-    if path is None:
-        return LinearStructure()
-    data = read_json(path, "--structure")
-    return RunConfig.from_dict({"run_id": "x", "system": "linear", "structure": data}).structure
 
 
 class _References:
