@@ -1,4 +1,4 @@
-"""Time to build the Rerun view (.rrd) of a t = 20, dt = 1e-3 HS1 run (issue 4's target: under 5 s).
+"""Time to build the Rerun view (.rrd) of a t = 20, dt = 1e-3 HS1 run (target: under 5 s).
 
     .venv/bin/python benchmarks/bench_rerun.py                       # records the run once, then times
     .venv/bin/python benchmarks/bench_rerun.py --mcap runs/<id>/run.mcap --repeat 5
@@ -12,7 +12,7 @@ command as a user runs it (`hybridlab view FILE --save OUT.rrd`, a fresh process
 
     .venv/bin/python benchmarks/bench_rerun.py --live [--repeat 3] [--duration 20]
 
-The live view's cost (issue 19's target: under 10 % off the lockstep rate): distributed HS1 runs with the
+The live view's cost (target: under 10 % off the lockstep rate): distributed HS1 runs with the
 recorder, alternately without and with the live view streaming into an .rrd file (`run --rerun
 FILE.rrd`: the same LiveView as a viewer gets, its gRPC sink swapped for a file), in one sitting; the
 lockstep rate is steps over the nodes' wall time (`Trajectory.wall_time`), the median of each kind.
@@ -30,6 +30,7 @@ from pathlib import Path
 
 from hybridlab.config.run import RunConfig
 from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.view.rerun_view import DEFAULT_SCALE, load_view, save_rrd
 
@@ -39,7 +40,7 @@ TARGET = 5.0  # s
 def record_run(tmp: Path, duration: float, dt: float) -> Path:
     config = RunConfig(run_id="bench-rerun", system="HS1", duration=duration, dt=dt)
     t0 = time.perf_counter()
-    res = launch(config, tmp)
+    res = launch(config, tmp, recorder=recorder_command)
     took = time.perf_counter() - t0
     print(f"recorded HS1 to t = {duration:g}, dt = {dt:g} ({config.steps} steps) in {took:.1f} s")
     return res.run_dir / "run.mcap"
@@ -59,6 +60,7 @@ def live_cost(tmp: Path, duration: float, dt: float, repeat: int) -> int:
                 tmp,
                 on_samples=live.push if live is not None else None,
                 on_batch=live.on_batch if live is not None else None,
+                recorder=recorder_command,
             )
             busy = ""
             if live is not None:

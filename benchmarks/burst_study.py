@@ -1,4 +1,4 @@
-"""The burst of HS1's cable mode at Omega = 1.75, t = 527.5 (issue 21, paper-notes N19): resolved and not.
+"""The burst of HS1's cable mode at Omega = 1.75, t = 527.5 (paper-notes N19): resolved and not.
 
     python benchmarks/burst_study.py [--out docs/figures/burst]
 
@@ -96,7 +96,7 @@ def main() -> None:
     print(f"wrote {args.out.with_suffix('.csv')}")
 
 
-def _dop853(sys_, p, t, y0, col):  # type: ignore[no-untyped-def]
+def _dop853(sys_, p, t, y0, col):
     """The cable's stretch rate from y0 at t[0] by scipy's DOP853 (rtol 1e-10, atol 1e-12) at t."""
     from scipy.integrate import solve_ivp
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import math
 import sys
@@ -10,10 +11,12 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from hybridlab import __version__
+from hybridlab.cli.compile_command import add_parser as add_compile_parser
 from hybridlab.cli.lab_args import add_lab_args
-from hybridlab.errors import AbortError, ConfigError, HybridlabError
-
-EXIT_BAD_INPUT, EXIT_ABORTED = 2, 3
+from hybridlab.cli.record_command import add_parsers as add_record_parsers
+from hybridlab.cli.view_command import add_parser as add_view_parser
+from hybridlab.errors import EXIT_BAD_INPUT, ConfigError, failure
+from hybridlab.nodes.runtime import role as role_process
 
 #: every HYBRIDLAB_* variable the command reads, shown by `hybridlab --help`
 ENVIRONMENT_HELP = """environment:
@@ -142,6 +145,24 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"hybridlab {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
 
+    _add_simulate(sub)
+    _add_modes(sub)
+    _add_sweep(sub)
+    _add_run(sub)
+    _add_delays(sub)
+    _add_node(sub)
+    _add_router(sub)
+    add_record_parsers(sub)  # record, recover, replay
+    add_view_parser(sub)  # view
+    add_compile_parser(sub)  # compile
+
+    d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
+    d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
+    return ap
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab simulate`: one monolithic run and its norms."""
     s = sub.add_parser("simulate", help="monolithic run of one system and the paper's error norms against RS")
     s.add_argument("--system", default="HS1", help="RS, HS1, HS2 or HS3 (default HS1)")
     s.add_argument(
@@ -158,6 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", type=Path, help="save the time series (.npz or .csv)")
     _solver_args(s)
 
+
+def _add_modes(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab modes`: linear modes and free-vibration peaks."""
     m = sub.add_parser("modes", help="linear modes about static equilibrium and the free-vibration peaks")
     m.add_argument("--system", default="RS", help="RS, HS1, HS2 or HS3 (default RS)")
     m.add_argument(
@@ -166,6 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--peaks", type=_whole("--peaks", least=1), default=8, help="number of spectrum peaks (8)")
     m.add_argument("--json", action="store_true", help="print as JSON")
 
+
+def _add_sweep(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab sweep`: the frequency sweep, its table, figures and report."""
     w = sub.add_parser("sweep", help="the paper's frequency sweep on Dask: norms table, Figs. 8-16, report")
     w.add_argument("--systems", default="RS,HS1,HS2,HS3", help="systems to run (RS is always the reference)")
     w.add_argument(
@@ -209,6 +236,9 @@ def build_parser() -> argparse.ArgumentParser:
     # under 10 minutes on 2 cores (README); analysis.sweep.RunSettings has the same
     _solver_args(w, rtol=1e-5, atol=1e-7)
 
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab run`: the distributed emulator."""
     r = sub.add_parser("run", help="the distributed emulator: every lab role its own zenoh process")
     r.add_argument("--system", default="HS1", help="RS, HS1, HS2, HS3, or linear (default HS1)")
     r.add_argument(
@@ -298,6 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_lab_args(r)
 
+
+def _add_delays(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab delays`: the delay study."""
     d = sub.add_parser(
         "delays", help="error norms against a lab's transport delay, with and without compensation"
     )
@@ -326,21 +359,15 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--structure", type=Path, metavar="FILE", help="with --system linear: its JSON (N15)")
     add_lab_args(d, delay=False)
 
-    n = sub.add_parser("node", help="one lab role as this process (for other machines, docker-compose)")
-    n.add_argument("role", help="computational, actuator, physical or coordinator")
-    n.add_argument("--config", type=Path, required=True, help="the run's config.json")
-    n.add_argument(
-        "--mode",
-        choices=("peer", "client"),
-        default="peer",
-        help="zenoh mode: peer or client (peer; client needs --connect to a router)",
-    )
-    n.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help=PEER_LISTEN_HELP)
-    n.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="connect endpoint")
-    n.add_argument(
-        "--with-recorder", action="store_true", help="coordinator: wait for the recorder before Start"
-    )
 
+def _add_node(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab node`: one lab role as this process."""
+    n = sub.add_parser("node", help="one lab role as this process (for other machines, docker-compose)")
+    role_process.add_arguments(n, listen_help=PEER_LISTEN_HELP)
+
+
+def _add_router(sub: argparse._SubParsersAction) -> None:
+    """`hybridlab router`: a zenoh router as a plain process."""
     z = sub.add_parser("router", help="a zenoh router as a plain process (Python session in router mode)")
     z.add_argument("--listen", action="append", default=[], metavar="tcp/HOST:PORT", help="listen endpoint")
     z.add_argument("--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="other routers")
@@ -351,22 +378,6 @@ def build_parser() -> argparse.ArgumentParser:
     z.add_argument(
         "--readers", default="", help="users of --users-file allowed only to subscribe to hybridlab/**"
     )
-
-    from hybridlab.cli.record_command import add_parsers as add_record_parsers
-
-    add_record_parsers(sub)  # record, recover, replay
-
-    from hybridlab.cli.view_command import add_parser as add_view_parser
-
-    add_view_parser(sub)  # view
-
-    from hybridlab.cli.compile_command import add_parser as add_compile_parser
-
-    add_compile_parser(sub)  # compile
-
-    d = sub.add_parser("derive", help="re-derive the equations with sympy and regenerate the code")
-    d.add_argument("--out", type=Path, help="directory to write (default: the installed package's)")
-    return ap
 
 
 def _negative_values(parser: argparse.ArgumentParser, argv: list[str]) -> list[str]:
@@ -400,7 +411,7 @@ def _preflight(args: argparse.Namespace) -> None:
     """Refuse, before anything starts, the input the parser alone cannot judge: files and directories
     that cannot be written or read, flags that only make sense with another, the live view's target, the
     CPUs of HYBRIDLAB_NODE_CPUS; and fill in the by-hand peer mesh's endpoints. ConfigError listing all."""
-    from hybridlab.cli import preflight
+    from hybridlab.cli import preflight  # lazy: its checks import zenoh, needed only by some commands
 
     problems = preflight.problems(args)
     if problems:
@@ -415,70 +426,46 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _preflight(args)
         return _dispatch(args)
-    except ConfigError as e:
-        print(f"hybridlab: error: {e}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except AbortError as e:
-        print(f"hybridlab: run aborted at step {e.step}: {e.node}: {e.reason}", file=sys.stderr)
-        return EXIT_ABORTED
-    except HybridlabError as e:
-        print(f"hybridlab: run failed: {e}", file=sys.stderr)
-        return EXIT_ABORTED
-    except KeyboardInterrupt:
-        print("hybridlab: interrupted", file=sys.stderr)
-        return 130
-    except OSError as e:
-        print(f"hybridlab: error: {e.strerror or e}: {e.filename or ''}".rstrip(": "), file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except Exception as e:
-        if type(e).__module__.split(".")[0] != "zenoh":
-            raise
-        from hybridlab.interface.transport import zenoh_error_line
+    except BaseException as e:
+        known = failure(e)
+        if known is None and type(e).__module__.split(".")[0] == "zenoh":
+            from hybridlab.interface.transport import zenoh_error_line  # lazy: imports zenoh
 
-        print(f"hybridlab: error: {zenoh_error_line(e)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+            known = EXIT_BAD_INPUT, f"hybridlab: error: {zenoh_error_line(e)}"
+        if known is None:
+            raise
+        print(known[1], file=sys.stderr)
+        return known[0]
+
+
+#: each command's function, "module:function": a command's module is imported only when it runs, so
+#: `hybridlab --help` and the light commands do not load numba, zenoh, Dask or Rerun
+COMMANDS = {
+    "simulate": "hybridlab.cli.commands:simulate_command",
+    "modes": "hybridlab.cli.commands:modes_command",
+    "sweep": "hybridlab.cli.sweep_command:sweep_command",
+    "run": "hybridlab.cli.run_command:run_command",
+    "node": "hybridlab.nodes.runtime.role:run",
+    "router": "hybridlab.cli.run_command:router_command",
+    "record": "hybridlab.cli.record_command:record_command",
+    "recover": "hybridlab.cli.record_command:recover_command",
+    "replay": "hybridlab.cli.record_command:replay_command",
+    "delays": "hybridlab.cli.delays_command:delays_command",
+    "view": "hybridlab.cli.view_command:view_command",
+    "compile": "hybridlab.cli.compile_command:compile_command",
+    "derive": "hybridlab.cli.main:derive_command",
+}
 
 
 def _dispatch(args: argparse.Namespace) -> int:
-    if args.command == "simulate":
-        from hybridlab.cli.commands import simulate_command
+    module, function = COMMANDS[args.command].split(":")
+    command: Callable[[argparse.Namespace], int] = getattr(importlib.import_module(module), function)
+    return command(args)
 
-        return simulate_command(args)
-    if args.command == "modes":
-        from hybridlab.cli.commands import modes_command
 
-        return modes_command(args)
-    if args.command == "sweep":
-        from hybridlab.cli.sweep_command import sweep_command
-
-        return sweep_command(args)
-    if args.command in ("run", "node", "router"):
-        from hybridlab.cli import run_command as rc
-
-        return {"run": rc.run_command, "node": rc.node_command, "router": rc.router_command}[args.command](
-            args
-        )
-    if args.command in ("record", "recover", "replay"):
-        from hybridlab.cli import record_command as rec
-
-        return {
-            "record": rec.record_command,
-            "recover": rec.recover_command,
-            "replay": rec.replay_command,
-        }[args.command](args)
-    if args.command == "delays":
-        from hybridlab.cli.delays_command import delays_command
-
-        return delays_command(args)
-    if args.command == "view":
-        from hybridlab.cli.view_command import view_command
-
-        return view_command(args)
-    if args.command == "compile":
-        from hybridlab.cli.compile_command import compile_command
-
-        return compile_command(args)
-    from hybridlab.mechanics.derive import main as derive_main
+def derive_command(args: argparse.Namespace) -> int:
+    """`hybridlab derive`: the equations re-derived with sympy and the generated code rewritten."""
+    from hybridlab.mechanics.derive import main as derive_main  # lazy: imports sympy
 
     return derive_main(["--out", str(args.out)] if args.out else [])
 

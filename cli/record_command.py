@@ -6,70 +6,41 @@ Library errors (ConfigError, RunError) reach `hybridlab.cli.main`, which prints 
 from __future__ import annotations
 
 import argparse
-import logging
-import signal
 import sys
-import threading
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from hybridlab.errors import ConfigError
+from hybridlab.errors import EXIT_ABORTED
 
-EXIT_ABORTED = 3
+if TYPE_CHECKING:
+    import zenoh
+
 EXIT_MISMATCH = 1
 
 
-def _zenoh_conf(args: argparse.Namespace):  # type: ignore[no-untyped-def]
-    from hybridlab.interface.transport import zenoh_config
+def _zenoh_conf(args: argparse.Namespace) -> zenoh.Config:
+    from hybridlab.interface.transport import zenoh_config  # lazy: imports zenoh
 
     return zenoh_config(mode=args.mode, listen=args.listen, connect=args.connect)
 
 
-def _stderr_logging() -> None:
-    handler = logging.StreamHandler(sys.stderr)
-    handler.setFormatter(logging.Formatter("[recorder] %(message)s"))
-    logger = logging.getLogger("hybridlab.recorder")
-    logger.addHandler(handler)
-    logger.setLevel(logging.INFO)
-    logger.propagate = False
-
-
 def record_command(args: argparse.Namespace) -> int:
     """Record one run until it ends (every role Done, or Abort), SIGINT/SIGTERM, or --timeout of silence."""
-    from hybridlab.recorder.recorder import record
+    from hybridlab.recorder import process  # lazy: the parser of every command is built from this module
 
-    config_json = None
-    if args.config is not None:
-        try:
-            config_json = Path(args.config).read_text()
-        except OSError as e:
-            raise ConfigError(f"{args.config}: cannot read ({e.strerror or e})") from None
-    conf = _zenoh_conf(args)
-    _stderr_logging()
-    stop, ready = threading.Event(), threading.Event()
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.set())
-
-    def announce() -> None:
-        if ready.wait(30):
-            print(f"recording run {args.run_id} to {args.out}", file=sys.stderr, flush=True)
-
-    threading.Thread(target=announce, daemon=True).start()
-    stats = record(
-        conf,
+    return process.main(
+        _zenoh_conf(args),
         args.run_id,
         args.out,
-        config_json=config_json,
-        stop=stop,
+        config_json=process.read_config_json(args.config),
         startup_timeout=args.timeout,
-        ready=ready,
         all_keys=args.all_keys,
     )
-    print(stats.line(), flush=True)
-    return EXIT_ABORTED if stats.reason == "abort" else 0
 
 
 def recover_command(args: argparse.Namespace) -> int:
     """Rewrite a recording without summary (a killed recorder) into a complete file."""
+    # lazy: the parser of every command is built from this module
     from hybridlab.recorder.reader import recover
 
     st = recover(args.file, args.out)
@@ -90,12 +61,13 @@ def replay_command(args: argparse.Namespace) -> int:
 
     A partial recording (aborted run, salvaged file) is analysed as far as it goes, with a line saying
     what is missing. The summary's exit status is the live run's: 3 for an aborted or diverged run."""
+    # lazy: the parser of every command is built from this module
     from hybridlab.recorder.reader import read_run
 
     rec = read_run(args.file)
     salvaged = f" (no summary: read its {rec.chunks} complete chunks)" if rec.recovered else ""
     if args.publish:
-        from hybridlab.recorder.replay import publish
+        from hybridlab.recorder.replay import publish  # lazy: as read_run
 
         st = publish(rec, _zenoh_conf(args), speed=args.speed, wait=args.wait)
         if not st.matched:
@@ -108,13 +80,16 @@ def replay_command(args: argparse.Namespace) -> int:
         print(f"published {st.messages} messages on {st.keys} keys in {st.seconds:.2f} s{salvaged}")
         return 0
     if args.substitute:
-        from hybridlab.recorder.replay import substitute
+        from hybridlab.recorder.replay import substitute  # lazy: as read_run
 
         report = substitute(rec, args.substitute)
         print(report.line() + salvaged)
         return 0 if report.matches else EXIT_MISMATCH
-    from hybridlab.cli.run_command import recorded_step_times, summarise
+    # lazy: the parser of every command is built from this module
+    from hybridlab.analysis.summary import summarise
+    from hybridlab.cli.summary_text import summary_text
     from hybridlab.recorder.replay import lockstep_digest, trajectory_from_recording
+    from hybridlab.recorder.step_times import recorded_step_times
 
     traj = trajectory_from_recording(rec)
     config = traj.config
@@ -130,7 +105,7 @@ def replay_command(args: argparse.Namespace) -> int:
     if config.realtime and not any(m.kind == "done" for m in rec.order):
         print("recording: no Done message, so the overruns of the nodes are not known (0 below)")
     result = summarise(config, traj, step_times=recorded_step_times(rec, config))
-    print(result.text)
+    print(summary_text(result))
     digest, count = lockstep_digest(rec)
     print(f"recording: {count} lockstep messages, payload SHA-256 {digest}")
     if traj.abort is not None:
@@ -142,7 +117,7 @@ def replay_command(args: argparse.Namespace) -> int:
     return EXIT_ABORTED if result.diverged else 0
 
 
-def add_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def add_parsers(sub: argparse._SubParsersAction) -> None:
     """The subcommands record, recover and replay."""
 
     def zenoh_args(p: argparse.ArgumentParser) -> None:
@@ -154,7 +129,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-a
             "--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="connect endpoint"
         )
 
-    def positive(name: str):  # type: ignore[no-untyped-def]
+    def positive(name: str):
         def parse(text: str) -> float:
             try:
                 v = float(text)

@@ -6,7 +6,7 @@ commanding side sends its pose to the actuator ("command"), the actuator drives 
 ("achieved") and the following side's load cell goes back to the commanding side ("measured_force").
 Signals with the same producer, consumer and kind travel as one message per step.
 
-Lockstep rule (DESIGN.md): within a step the roles run in a fixed sequence of *stages*: the
+Lockstep rule (docs/architecture.md): within a step the roles run in a fixed sequence of *stages*: the
 computational node, the actuator channels it commands, the physical node, then the actuator channels
 the physical node commands (HS3's second interface). Advancing from t_k to t_{k+1}, a stage uses the
 step-(k+1) message of every producer staged before it (known at both ends of the step: interpolated)
@@ -121,7 +121,7 @@ def _stages(split: Split) -> list[Stage]:
     stages: list[Stage] = []
     for role in ("computational", "physical"):
         own = tuple(j for j, c, f in sides if role in (c, f) and j not in late.get(role, []))
-        stages.append(Stage(role, own if role in late else ()))  # type: ignore[arg-type]
+        stages.append(Stage(role, own if role in late else ()))
         driven = tuple(j for j, commander, _ in sides if commander == role)
         if driven:
             stages.append(Stage("actuator", driven))
@@ -152,7 +152,7 @@ def plan_of(system: str) -> Plan:
             ("actuator", follower, "achieved"),
             (follower, commander, "measured_force"),
         ):
-            streams.setdefault(key, []).append(joint)  # type: ignore[arg-type]
+            streams.setdefault(key, []).append(joint)
     signals = []
     for (p, c, k), joints in streams.items():
         ps = {stage_of(p, j) for j in joints}

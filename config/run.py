@@ -16,10 +16,34 @@ from typing import Any
 
 from hybridlab.config.fmu_mapping import FmuMapping
 from hybridlab.config.lab import Lab
+from hybridlab.config.plan import plan_of
 from hybridlab.errors import ConfigError
+from hybridlab.interface.keys import validate_name
 from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import CraneParameters
-from hybridlab.mechanics.splits import SPLITS
+from hybridlab.mechanics.splits import SPLITS, get_split
+
+#: `hybridlab run`'s default divergence guard, in units of `kinetic_energy_scale`: 1,430 J for the
+#: paper's crane, 20 times the largest kinetic energy of RS at Omega = 1.75, 5.05, 7 and 10 over t = 300
+#: (71 J, at 7) and 30 times that of any node of HS1-HS3 at Omega = 1.75 to 9 over t = 20 (46 J); HS1
+#: with the ATS unlimited (`--ats-drift none`) passes it at t = 2.5 s (3,300 J by t = 20).
+KINETIC_ENERGY_GUARD = 2.0
+
+
+def kinetic_energy_scale(params: CraneParameters) -> float:
+    """The crane's energy scale [J]: the potential energy of lifting the cabin, boom and payload by
+    the cable length, (m_r + m_b + m_m) g R_0, plus the kinetic energy of the whole crane moving at the
+    ground's peak velocity, M (A Omega)^2 / 2 (M: every mass of Table A.2, the four support frames'
+    M_top + M_bottom each)."""
+    m, ex = params.inertias, params.excitation
+    upper = m.m_r + m.m_b + m.m_m
+    total = 4 * (m.M_top + m.M_bottom) + upper
+    return upper * params.g * params.lengths.R_0 + 0.5 * total * (ex.A * ex.Omega) ** 2
+
+
+def default_max_kinetic_energy(params: CraneParameters) -> float:
+    """`--max-kinetic-energy`'s default [J]: KINETIC_ENERGY_GUARD times `kinetic_energy_scale`."""
+    return KINETIC_ENERGY_GUARD * kinetic_energy_scale(params)
 
 
 @dataclass(frozen=True)
@@ -92,7 +116,7 @@ class RunConfig:
     params: CraneParameters = field(default_factory=CraneParameters)
     # A configured structure instead of the crane (system "linear", paper-notes N15); None = the crane.
     structure: LinearStructure | None = None
-    # The physical specimen as a co-simulation FMU (issue 20; `hybridlab.config.fmu_mapping`); None: the
+    # The physical specimen as a co-simulation FMU (`hybridlab.config.fmu_mapping`); None: the
     # built-in substructure.
     specimen: FmuMapping | None = None
 
@@ -134,8 +158,6 @@ class RunConfig:
             self.extrapolation not in (0, 1, 2) or isinstance(self.extrapolation, bool)
         ):
             problems.append(f"extrapolation = {self.extrapolation!r} must be 0, 1, 2 or null (the system's)")
-        from hybridlab.interface.keys import validate_name
-
         try:
             validate_name("run id", self.run_id)
         except ConfigError as e:
@@ -157,8 +179,6 @@ class RunConfig:
         swings excite the boom (paper-notes N13)."""
         if self.extrapolation is not None:
             return self.extrapolation
-        from hybridlab.mechanics.splits import get_split
-
         return 0 if len(get_split(self.system).cuts) > 1 and self.dt > 1e-3 * (1 + 1e-9) else 1
 
     def substeps(self) -> int:
@@ -266,8 +286,6 @@ def _build(cls: Any, data: Any, where: str, problems: list[str]) -> Any:
 def _lab_problems(config: RunConfig) -> list[str]:
     """What the lab settings get wrong for this run: channels of joints it does not cut, filters
     beyond the sampling rate's Nyquist frequency."""
-    from hybridlab.mechanics.splits import get_split
-
     lab, out = config.lab, []
     cuts = {c.joint for c in get_split(config.system).cuts}
     for joint in sorted(lab.joints() - cuts):
@@ -291,8 +309,6 @@ def _lab_problems(config: RunConfig) -> list[str]:
 def _specimen_problems(config: RunConfig) -> list[str]:
     """What the specimen's mapping gets wrong about this run's physical role (no FMU opened here: that is
     `hybridlab.nodes.roles.fmu.resolve`, before the run starts)."""
-    from hybridlab.config.plan import plan_of
-
     spec = config.specimen
     if not isinstance(spec, FmuMapping):
         return [f"specimen = {spec!r} must be an FMU mapping {{fmu, inputs, outputs, parameters}}"]

@@ -1,4 +1,4 @@
-"""The paper's error norms against a lab's transport delay, with and without compensation (issue 7).
+"""The paper's error norms against a lab's transport delay, with and without compensation.
 
 Every point is one lockstep run of the emulator (in one process: the same step functions and messages
 as a distributed run, which reproduces it bit for bit) with the delay on every actuator channel,
@@ -18,10 +18,14 @@ from pathlib import Path
 
 import numpy as np
 
+from hybridlab.analysis.linear_hybrid import fit_harmonic, steady_state
+from hybridlab.analysis.monolithic import SolverOptions, simulate
+from hybridlab.analysis.norms import error_norms
 from hybridlab.config.lab import COMPENSATORS, ChannelLab
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import RunError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.nodes.runtime.inprocess import run_inprocess
 
 
 @dataclass(frozen=True)
@@ -41,7 +45,6 @@ class DelayPoint:
 @cache
 def _reference(params: CraneParameters, duration: float, dt_out: float) -> object:
     """The monolithic RS of a run (computed once per worker process; a Solution does not pickle)."""
-    from hybridlab.analysis.monolithic import SolverOptions, simulate
 
     return simulate("RS", params, duration=duration, options=SolverOptions(dt_out=dt_out))
 
@@ -52,7 +55,6 @@ LINEAR_ERRORS = ("amplitude error vs ideal", "phase error vs ideal [rad]")
 def linear_errors(config: RunConfig, t: np.ndarray, x: np.ndarray) -> dict[str, float]:
     """The linear structure's steady response x (m,) at t (m,) against the monolithic structure's
     closed form (the ideal actuator): |relative amplitude error| and |phase error| (paper-notes N15)."""
-    from hybridlab.analysis.linear_hybrid import fit_harmonic, steady_state
 
     st = config.structure
     assert st is not None
@@ -62,8 +64,6 @@ def linear_errors(config: RunConfig, t: np.ndarray, x: np.ndarray) -> dict[str, 
 
 
 def _one(config: RunConfig) -> DelayPoint:
-    from hybridlab.analysis.norms import error_norms
-    from hybridlab.nodes.runtime.inprocess import run_inprocess
 
     ch = config.lab.default
     try:
@@ -74,7 +74,7 @@ def _one(config: RunConfig) -> DelayPoint:
         norms = linear_errors(config, traj.t, traj.states["computational"][:, config.structure.n - 1])
     else:
         reference = _reference(config.params, config.duration, config.dt_out)
-        norms = error_norms(reference, traj.solution()).final()  # type: ignore[arg-type]
+        norms = error_norms(reference, traj.solution()).final()
     if not all(math.isfinite(v) for v in norms.values()):
         return DelayPoint(ch.delay, ch.compensation, {}, "non-finite norms")
     return DelayPoint(ch.delay, ch.compensation, norms)

@@ -1,6 +1,6 @@
 """The container deployment (docker-compose.yml, Dockerfile, deploy/) checked as files, and the same
 router topology run with plain processes on loopback: a zenoh router and every lab role a client of it.
-(tests/test_security.py runs the deployment's router config, deploy/zenohd.json5, itself.)"""
+(tests/interface/test_security.py runs the deployment's router config, deploy/zenohd.json5, itself.)"""
 
 from __future__ import annotations
 
@@ -280,7 +280,7 @@ def test_distributed_run_through_a_router_process(tmp_path: Path) -> None:
         assert router.stdout is not None
         output: queue.Queue[str] = queue.Queue()
         threading.Thread(target=_lines, args=(router.stdout, output), daemon=True).start()
-        deadline, seen = time.monotonic() + ROUTER_WAIT, []
+        deadline, seen = time.monotonic() + ROUTER_WAIT, list[str]()
         while not any(ln.startswith("router ") and f"listening on {endpoint}" in ln for ln in seen):
             try:
                 seen.append(output.get(timeout=max(0.01, deadline - time.monotonic())))

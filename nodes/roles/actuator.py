@@ -74,7 +74,7 @@ class ActuatorNode(StepNode):
         in_stroke = np.zeros(3 * n, dtype=bool)
         for kind in self.kinds:
             in_stroke[kind.cols] = kind.in_stroke
-        # a lab's compensator, delay and sensor (issue 7); None: the paper's ideal command
+        # a lab's compensator, delay and sensor; None: the paper's ideal command
         self.lab = None if lab == Lab() else LabChannels(self.bench, in_stroke)
 
     @property

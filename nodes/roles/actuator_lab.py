@@ -1,4 +1,4 @@
-"""The actuator node's channels as a lab has them (issue 7): command -> compensator -> transport delay
+"""The actuator node's channels as a lab has them: command -> compensator -> transport delay
 -> controller, with a displacement sensor in the loop, driving the channel's actuator, of whichever
 kind the lab names for it (`hybridlab.nodes.roles.actuator_kinds`).
 

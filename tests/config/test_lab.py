@@ -1,4 +1,4 @@
-"""A lab's imperfections (issue 7): transport delay, compensation, the servo-hydraulic actuator, sensors.
+"""A lab's imperfections: transport delay, compensation, the servo-hydraulic actuator, sensors.
 
 Each is checked against an exact answer: a delayed linear actuator is the undelayed one shifted in time;
 Horiuchi's extrapolation and the ATS compensator undo a delay; the servo loop follows its closed-form
@@ -26,6 +26,7 @@ from hybridlab.nodes.roles.actuator import ActuatorNode
 from hybridlab.nodes.roles.compensation import AdaptiveTimeSeries
 from hybridlab.nodes.roles.sensors import Butterworth2, read
 from hybridlab.nodes.runtime.inprocess import run_inprocess
+from hybridlab.recorder.process import command as recorder_command
 
 AMP, OMEGA, DT = 1e-3, 2.0, 1e-3
 
@@ -254,7 +255,7 @@ def test_a_noisy_distributed_run_is_reproducible_from_its_seed(tmp_path: Path) -
         cfg = RunConfig(
             run_id=f"noise-{os.getpid()}", system="HS1", duration=0.1, lab=replace(lab, seed=seed)
         )
-        res = launch(cfg, tmp_path / str(i))
+        res = launch(cfg, tmp_path / str(i), recorder=recorder_command)
         assert set(res.exit_codes.values()) == {0}
         rec = read_run(res.run_dir / "run.mcap")
         payloads.append(
@@ -419,7 +420,7 @@ def test_the_ats_drift_flag_sets_the_lab_limit() -> None:
 
 def _readme_lab_example() -> str:
     """The `--lab FILE` example of the README, as it is written there."""
-    text = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
+    text = " ".join((Path(__file__).parents[2] / "README.md").read_text().split())
     start = text.index("`--lab FILE` sets them per channel")
     start = text.index('`{"default"', start) + 1
     return text[start : text.index("`", start)]

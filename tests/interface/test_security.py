@@ -36,7 +36,7 @@ from hybridlab.interface.transport import (
 )
 
 LAB, GUEST = ("lab", "lab-secret-1"), ("guest", "guest-secret-2")
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 DEPLOY_CONFIG = REPO / "deploy" / "zenohd.json5"
 MAKE_SECRETS = REPO / "deploy" / "make-secrets.sh"
 DELIVERY_WAIT = 20.0  # s for a writer's put to reach the subscribers through the router
@@ -107,9 +107,11 @@ def _only_writers_inject(endpoint: str, writer: tuple[str, str], reader: tuple[s
             _client(endpoint, cred)
     with _client(endpoint, writer) as lab, _client(endpoint, reader) as viewer:
         for name, session in (("writer", lab), ("reader", viewer)):
-            session.declare_subscriber(
-                keys.everything("run1"), lambda s, name=name: got[name].append(s.payload.to_bytes())
-            )
+
+            def keep(s: zenoh.Sample, name: str = name) -> None:
+                got[name].append(s.payload.to_bytes())
+
+            session.declare_subscriber(keys.everything("run1"), keep)
         with _client(endpoint, reader) as guest, _client(endpoint, writer) as injector:
             until(lambda: all(b"lab" in g for g in got.values()), (guest, b"guest"), (injector, b"lab"))
             for _ in range(10):  # authenticated, but not allowed to publish: denied, silently
@@ -255,7 +257,7 @@ def test_bad_router_config_files_are_one_line_config_errors(tmp_path: Path) -> N
         router_config_from_file(str(DEPLOY_CONFIG), listen=["udp/nowhere"], users_file=str(users))
 
 
-# ---- the router's failures reach the user as one line naming the cause, in seconds (issue 16) ----
+# ---- the router's failures reach the user as one line naming the cause, in seconds ----
 
 A_FEW_SECONDS = 20.0  # s: generous on a shared 2-core machine (measured ~5-7 s including start-up)
 
