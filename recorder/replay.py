@@ -23,7 +23,7 @@ import numpy as np
 import zenoh
 
 from hybridlab.analysis.trajectory import Trajectory
-from hybridlab.config.plan import Signal
+from hybridlab.config.plan import Signal, plan_of
 from hybridlab.errors import AbortError, ConfigError, RunError
 from hybridlab.interface import keys
 from hybridlab.interface import messages as msg
@@ -166,8 +166,6 @@ def trajectory_from_recording(rec: Recording) -> RecordedTrajectory:
     overruns the most any node reported. ConfigError naming the file if the configuration is missing
     or a role has not even its step-0 state sample (then there is nothing to analyse).
     """
-    from hybridlab.config.plan import plan_of
-
     config = rec.config()
     every = config.state_every
     n = config.steps // every + 1
@@ -399,7 +397,7 @@ def substitute(rec: Recording, role: str) -> SubstituteReport:
     where the recorded run was aborted by this role, the re-run must fail at the same step for the same
     reason. ConfigError for an unknown role, or a recording without the step-0 inputs of the role.
     """
-    from hybridlab.config.plan import plan_of
+    # lazy: the lab roles and their equations load only for a substitute, not for every replay or view
     from hybridlab.nodes.runtime.inprocess import make_node
 
     config = rec.config()

@@ -12,11 +12,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hybridlab.config.plan import Signal
+from hybridlab.config.plan import Signal, plan_of
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import AbortError, RunError
 from hybridlab.nodes.roles.actuator import ActuatorNode
 from hybridlab.nodes.roles.base import Rows, StepNode
+from hybridlab.nodes.roles.fmu_specimen import FmuSpecimenNode
 from hybridlab.nodes.roles.substructure import SubstructureNode
 from hybridlab.nodes.runtime.lockstep import lockstep
 
@@ -28,8 +29,6 @@ def make_node(config: RunConfig, role: str) -> StepNode:
     if role == "actuator":
         return ActuatorNode(config)
     if role == "physical" and config.specimen is not None:  # the specimen as an FMU
-        from hybridlab.nodes.roles.fmu_specimen import FmuSpecimenNode
-
         return FmuSpecimenNode(config)
     return SubstructureNode(config, role)
 
@@ -39,8 +38,6 @@ def run_inprocess(config: RunConfig) -> Trajectory:
 
     Every role steps through `lockstep` as in its own process; the roles' stages are run in the plan's
     order, each on the messages the others published (by signal and step) before it."""
-    from hybridlab.config.plan import plan_of
-
     plan = plan_of(config.system)
     nodes = {r: make_node(config, r) for r in plan.roles}
     mailbox: dict[tuple[Signal, int], np.ndarray] = {}
@@ -75,8 +72,8 @@ def run_inprocess(config: RunConfig) -> Trajectory:
         raise RunError(f"{e.node} at step {e.step}: {e.reason}") from None
     wall = time.perf_counter() - start
     t = np.arange(len(samples[plan.roles[0]])) * config.dt_out
-    # (imported here: a role's process imports make_node, and the trajectory's analysis, the
-    # monolithic solver with scipy, would add ~0.4 s to every role's start-up)
+    # lazy: a role's process imports make_node, and the trajectory's analysis (the monolithic solver,
+    # scipy) would add to every role's start-up
     from hybridlab.analysis.trajectory import Trajectory
 
     return Trajectory(config, t, {r: np.array(v) for r, v in samples.items()}, wall)
