@@ -1,8 +1,9 @@
 """Constants of the s-stage Radau IIA method (order 2s - 1, stage order s) in the form the solver uses.
 
-Pure numpy, computed once at import by :mod:`hybridlab.analysis.radau` for the 5-stage method (the 3-stage
-one keeps scipy's closed-form constants; ``tests/test_radau.py`` checks that this construction reproduces
-them).  For ``s`` stages (odd, so that ``A^-1`` has one real eigenvalue and ``(s - 1) / 2`` complex pairs):
+Constructed in pure numpy (`construct_radau_iia`); the solver's 5-stage method takes them stored bit for
+bit (`stored_tableau`), the 3-stage one keeps scipy's closed-form constants; ``tests/test_radau.py``
+checks that the construction reproduces both. For ``s`` stages (odd, so that ``A^-1`` has one real
+eigenvalue and ``(s - 1) / 2`` complex pairs):
 
 * nodes ``c``: the roots of ``P_s(2x - 1) - P_(s-1)(2x - 1)`` (Legendre polynomials; the zeros of the
   Radau right polynomial ``d^(s-1)/dx^(s-1) [x^(s-1) (x - 1)^s]``), ``c_s = 1``, polished by Newton steps;
@@ -34,6 +35,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from math import factorial
+from typing import Any
 
 import numpy as np
 from numpy.polynomial import legendre
@@ -114,7 +116,199 @@ def _eigenvector(a_inv: np.ndarray, mu: complex) -> np.ndarray:
 
 
 def radau_iia(s: int) -> RadauTableau:
-    """Construct the constants of the ``s``-stage Radau IIA method (``s`` odd, >= 3)."""
+    """The constants of the ``s``-stage Radau IIA method (``s`` odd, >= 3): the stored ones for ``s = 5``
+    (`stored_tableau`), else `construct_radau_iia`'s."""
+    return stored_tableau() if s == 5 else construct_radau_iia(s)
+
+
+# The 5-stage constants as `construct_radau_iia(5)` gives them with numpy's X86_V3 kernels and OpenBLAS's
+# Zen kernels, stored bit for bit (float.hex). Constructed at import, they would change in the last bits
+# with the CPU (numpy's SIMD dispatch and OpenBLAS's kernel choice reorder sums in legroots, inv and
+# solve), and with them every solve: near the swing resonance such a change of the method grows to
+# percent-level differences of the norms at t = 1000. tests/test_radau.py checks that the construction
+# reproduces them.
+_STORED_5: dict[str, Any] = {
+    "c": (
+        "0x1.d3cc2dd8d6d30p-5",
+        "0x1.1b7cbc26ceaaep-2",
+        "0x1.2acc5d7a90e51p-1",
+        "0x1.b8716522b33bep-1",
+        "0x1.0000000000000p+0",
+    ),
+    "a": (
+        (
+            "0x1.2b00db6e3fa2ap-4",
+            "-0x1.b6081b306829bp-6",
+            "0x1.3200b8a1aa031p-6",
+            "-0x1.a605c5bc79bf9p-7",
+            "0x1.4a7ccd96a885cp-8",
+        ),
+        (
+            "0x1.3aee82311a74fp-3",
+            "0x1.2b72b35cc066ep-3",
+            "-0x1.2a8dccf20f1a9p-5",
+            "0x1.5be1ebec3e8bbp-6",
+            "-0x1.0408781419112p-7",
+        ),
+        (
+            "0x1.1ed95fc4c15afp-3",
+            "0x1.3224706ef9ea8p-2",
+            "0x1.5736d75c3ae66p-3",
+            "-0x1.16465e9a31559p-5",
+            "0x1.669f591dfd1b2p-7",
+        ),
+        (
+            "0x1.28be58d5a7eedp-3",
+            "0x1.1b22d582aaa21p-2",
+            "0x1.4d9df880051b2p-2",
+            "0x1.07b19ee2f3aaep-3",
+            "-0x1.015ff99971368p-6",
+        ),
+        (
+            "0x1.26534b9cb85dap-3",
+            "0x1.201bca8e6636dp-2",
+            "0x1.3f4f73b8d3261p-2",
+            "0x1.c8eab2b61c943p-3",
+            "0x1.47ae147ae147ap-5",
+        ),
+    ),
+    "t": (
+        (
+            "0x1.bce3049d456a7p-7",
+            "-0x1.4f9c863603ac4p-7",
+            "-0x1.868b5dfabb14dp-5",
+            "-0x1.7820c3d05d51cp-7",
+            "0x1.cb6719b83f676p-7",
+        ),
+        (
+            "0x1.a81f754118406p-10",
+            "0x1.9b041f87f5bfbp-5",
+            "0x1.826214e5b71dfp-4",
+            "-0x1.f695a1442b75ep-8",
+            "-0x1.94d34a11716ffp-6",
+        ),
+        (
+            "0x1.443b067594e16p-4",
+            "-0x1.d8251c793664cp-3",
+            "-0x1.a4abf2d1b7443p-4",
+            "0x1.3dd30e1ded3a3p-6",
+            "-0x1.4f0de33f576ccp-4",
+        ),
+        (
+            "0x1.a6267562c2349p-2",
+            "0x1.82f69e7e11143p-2",
+            "-0x1.ddf22c5d83196p-2",
+            "0x1.a1623391d6c8ep-2",
+            "-0x1.98f319cae0a86p-3",
+        ),
+        ("0x1.0000000000000p+0", "0x1.0000000000000p+0", "0x0.0p+0", "0x1.0000000000000p+0", "0x0.0p+0"),
+    ),
+    "ti": (
+        (
+            "0x1.bb29c0f2d2fc3p+4",
+            "0x1.99111aaad8a10p+3",
+            "0x1.9aafc7bcbfa96p+1",
+            "-0x1.e729c0562221ap-1",
+            "0x1.7bac81b187479p-1",
+        ),
+        (
+            "0x1.5607268d8e8fcp+2",
+            "0x1.25fdcc267b024p+2",
+            "-0x1.84a7748010aa8p+1",
+            "0x1.0cf810f440d48p+0",
+            "-0x1.175346c4058e8p-2",
+        ),
+        (
+            "-0x1.dfc06c7c33fd3p+1",
+            "0x1.fe135b74a3827p+1",
+            "0x1.0b5ed2d023266p+0",
+            "-0x1.2f2115716496bp+0",
+            "0x1.ccb73e72d9b8ap-2",
+        ),
+        (
+            "-0x1.0855c54b1b501p+5",
+            "-0x1.1608005f0b111p+4",
+            "-0x1.608533caefedcp-3",
+            "-0x1.96330c92fc3b1p-4",
+            "0x1.0ffd21b07b7fbp-1",
+        ),
+        (
+            "0x1.1390f2f71cd12p+3",
+            "-0x1.366654626d064p+3",
+            "-0x1.ea2ba7f8366fbp+0",
+            "-0x1.3597b31c9d9f1p+1",
+            "0x1.0c2691306fb50p+0",
+        ),
+    ),
+    "e": (
+        "-0x1.bc7eb497617ccp+4",
+        "0x1.d21bf7a91a9c7p+1",
+        "-0x1.40a6f7ab19a78p+0",
+        "0x1.2f1b0a045f176p-1",
+        "-0x1.99999999995e5p-3",
+    ),
+    "p": (
+        (
+            "0x1.bc7eb49761840p+4",
+            "-0x1.a00e434fe8a7ep+7",
+            "0x1.06180c94f8341p+9",
+            "-0x1.0fea0792124f5p+9",
+            "0x1.8fc658b164e46p+7",
+        ),
+        (
+            "-0x1.d21bf7a91ac40p+1",
+            "0x1.378893bb8b34ep+6",
+            "-0x1.08e5190e3c46ep+8",
+            "0x1.3dad05c18ac46p+8",
+            "-0x1.fc1766cb7c54dp+6",
+        ),
+        (
+            "0x1.40a6f7ab19ca0p+0",
+            "-0x1.d2adbaa2bf606p+4",
+            "0x1.13ce497c6e583p+7",
+            "-0x1.942e86a2e5e49p+7",
+            "0x1.70694d16f289bp+6",
+        ),
+        (
+            "-0x1.2f1b0a045f560p-1",
+            "0x1.c394a601492bep+3",
+            "-0x1.219560347a042p+6",
+            "0x1.ec2c6603666d7p+6",
+            "-0x1.00ab647b0cd02p+6",
+        ),
+        (
+            "0x1.9999999999960p-3",
+            "-0x1.3333333333343p+2",
+            "0x1.9333333333326p+4",
+            "-0x1.666666666664ap+5",
+            "0x1.933333333330cp+4",
+        ),
+    ),
+    "mu_real": "0x1.92595ee3123f0p+2",
+    "mu_complex": (
+        ("0x1.d3edcaaa04f81p+1", "-0x1.a2cc95da1851bp+2"),
+        ("0x1.6cdc6b397464ap+2", "-0x1.9ae9fbb266466p+1"),
+    ),
+}
+
+
+def stored_tableau() -> RadauTableau:
+    """The stored 5-stage constants (`_STORED_5`) as a RadauTableau, the same bits on every machine."""
+    d = _STORED_5
+
+    def arr(key: str) -> np.ndarray:
+        return np.array([[float.fromhex(x) for x in r] for r in d[key]] if isinstance(d[key][0], tuple)
+                        else [float.fromhex(x) for x in d[key]])  # fmt: skip
+
+    return RadauTableau(
+        c=arr("c"), a=arr("a"), t=arr("t"), ti=arr("ti"), mu_real=float.fromhex(d["mu_real"]),
+        mu_complex=np.array([complex(float.fromhex(r), float.fromhex(i)) for r, i in d["mu_complex"]]),
+        e=arr("e"), p=arr("p"),
+    )  # fmt: skip
+
+
+def construct_radau_iia(s: int) -> RadauTableau:
+    """Construct the constants of the ``s``-stage Radau IIA method (``s`` odd, >= 3) with numpy."""
     if not (isinstance(s, int) and s >= 3 and s % 2 == 1):
         raise ValueError(f"radau_iia: s = {s!r}, expected an odd integer >= 3")
     c = radau_nodes(s)

@@ -15,7 +15,7 @@ from scipy.linalg import expm
 
 from hybridlab.analysis import radau
 from hybridlab.analysis.radau import RadauResult, solve_radau
-from hybridlab.analysis.radau_tableau import radau_iia
+from hybridlab.analysis.radau_tableau import construct_radau_iia, radau_iia
 
 
 def rel_err(y: np.ndarray, y_ref: np.ndarray) -> float:
@@ -628,3 +628,36 @@ def test_max_step_windows_empty_is_the_plain_solve_and_bad_windows_raise() -> No
     for bad in ([(1.0, 0.5, 0.1)], [(0.5, 1.0, 0.0)], [(0.5, 1.0)]):
         with pytest.raises(ValueError, match="max_step_windows"):
             solve_radau(burst_fun, (0.0, 2.0), y0, t_eval, params=BURST, max_step_windows=bad)
+
+
+def test_the_five_stage_constants_are_stored_and_the_construction_reproduces_them() -> None:
+    """The solver's 5-stage constants are the stored bits; numpy's construction gives them to 1e-13."""
+    stored, built = radau_iia(5), construct_radau_iia(5)
+    for name in ("c", "a", "t", "ti", "e", "p", "mu_complex"):
+        got, want = np.asarray(getattr(built, name)), np.asarray(getattr(stored, name))
+        assert np.max(np.abs(got - want)) <= 1e-13 * np.max(np.abs(want)), name
+    assert abs(built.mu_real - stored.mu_real) <= 1e-13 * stored.mu_real
+    assert radau._METHODS[5][0] is not None and np.array_equal(radau._METHODS[5][1], stored.t)
+
+
+_METHOD_BITS = (
+    "import hashlib, numpy as np\n"
+    "from hybridlab.analysis import radau\n"
+    "print(hashlib.sha1(b''.join(np.asarray(a).tobytes() for a in radau._METHODS[5][:8])).hexdigest())\n"
+)
+
+
+def test_the_five_stage_method_has_the_same_bits_with_other_numpy_and_blas_kernels() -> None:
+    """Other CPUs pick other numpy SIMD kernels and OpenBLAS kernels (emulated by disabling numpy's
+    X86_V3 dispatch and forcing OpenBLAS's Prescott kernels): the method's constants stay the same bits."""
+    import os
+    import subprocess
+    import sys
+
+    def bits(**env: str) -> str:
+        run = subprocess.run([sys.executable, "-c", _METHOD_BITS], env=os.environ | env, capture_output=True,
+                             text=True, timeout=120, check=True)  # fmt: skip
+        return run.stdout.strip()
+
+    here = bits()
+    assert bits(NPY_DISABLE_CPU_FEATURES="X86_V3", OPENBLAS_CORETYPE="Prescott") == here
