@@ -176,7 +176,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     rows = collect_rows(config)
     table = write_table(rows, config.out / "norms.csv")
     figures = write_figures(rows, config)
-    report = write_report(rows, config, figures, outcome=outcome, workers=workers)
+    report = write_report(rows, config, figures, outcome=outcome, workers=workers, checks=checks)
     if checks:
         from hybridlab.analysis.verify import report_section
 
