@@ -507,7 +507,9 @@ def _peaks(spectra: dict[str, tuple[np.ndarray, np.ndarray]], unc: Uncertainty) 
     factor = (1.0 + unc.regular) ** 2
     margin = (
         f"the weaker window's highest peak {_fmt(weakest)} against the 13th peak {_fmt(cut)}"
-        f" ({_fmt(weakest / cut) if cut > 0 else 'inf'} times it, the uncertainty {factor:.6g} times)"
+        f" ({_fmt(weakest / cut)} times it, the uncertainty {factor:.6g} times)"
+        if cut > 0
+        else f"the weaker window's highest peak {_fmt(weakest)}; the spectrum has no more than 12 peaks"
     )
     near_cut = cut > 0 and math.isfinite(weakest) and weakest / cut < factor
     return Outcome(verdict, f"RS free-vibration peaks (Omega, height relative to the largest): {listed}.",
