@@ -35,7 +35,7 @@ VARIANTS = {
 
 _PROBE = """
 import hashlib, json, sys, time
-from hybridlab.analysis.sweep import RunSettings, hybrid_task, reference_task, warm_up
+from hybridlab.studies.sweep import RunSettings, hybrid_task, reference_task, warm_up
 omegas, systems, duration = json.loads(sys.argv[1])
 s = RunSettings(duration=duration)
 warm_up(("RS", *systems))

@@ -1,4 +1,4 @@
-"""The burst of HS1's cable mode at Omega = 1.75, t = 527.5 (issue 21, paper-notes N19): resolved and not.
+"""The burst of HS1's cable mode at Omega = 1.75, t = 527.5 (paper-notes N19): resolved and not.
 
     python benchmarks/burst_study.py [--out docs/figures/burst]
 
@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridlab.analysis.figures import burst_figure, save_figure
 from hybridlab.analysis.instability import compare_with_reference, monitor
 from hybridlab.analysis.monolithic import SolverOptions, observed_solution, resolve_growth, simulate
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.studies.figures import burst_figure, save_figure
 
 OMEGA, T_END, T_SLICE = 1.75, 530.0, 526.0
 

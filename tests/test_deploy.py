@@ -21,6 +21,8 @@ import pytest
 import yaml
 
 from hybridlab.cli import build_parser
+from hybridlab.config.plan import plan_of
+from hybridlab.config.run import RunConfig
 from hybridlab.interface.transport import (
     PASSWORD_ENV,
     PASSWORD_FILE_ENV,
@@ -28,8 +30,6 @@ from hybridlab.interface.transport import (
     free_tcp_endpoint,
     zenoh_config,
 )
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.plan import plan_of
 
 REPO = Path(__file__).resolve().parents[1]
 COMPOSE = REPO / "docker-compose.yml"
@@ -280,7 +280,7 @@ def test_distributed_run_through_a_router_process(tmp_path: Path) -> None:
         assert router.stdout is not None
         output: queue.Queue[str] = queue.Queue()
         threading.Thread(target=_lines, args=(router.stdout, output), daemon=True).start()
-        deadline, seen = time.monotonic() + ROUTER_WAIT, []
+        deadline, seen = time.monotonic() + ROUTER_WAIT, list[str]()
         while not any(ln.startswith("router ") and f"listening on {endpoint}" in ln for ln in seen):
             try:
                 seen.append(output.get(timeout=max(0.01, deadline - time.monotonic())))

@@ -1,4 +1,4 @@
-"""`analysis/report.py`: the claims checked on every interface of a system (HS3's boom pivot too), their
+"""`studies/report.py`: the claims checked on every interface of a system (HS3's boom pivot too), their
 margins, and the borderline verdicts: those that a change of the norms within their uncertainty flips."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from hybridlab.analysis.report import ALL_NORMS, CHAOTIC_SPREAD, UNVERIFIED_FACTOR, Uncertainty, claims
-from hybridlab.analysis.sweep import EXTRA, NORMS, read_table
+from hybridlab.studies.report import ALL_NORMS, CHAOTIC_SPREAD, UNVERIFIED_FACTOR, Uncertainty, claims
+from hybridlab.studies.sweep import EXTRA, NORMS, read_table
 
 CLI = [sys.executable, "-m", "hybridlab.cli"]
 QUICK = ["sweep", "--quick", "--omega", "0.5,2,3.5,5", "--duration", "20", "--workers", "2"]
