@@ -51,7 +51,7 @@ from hybridlab.analysis.monolithic import (
     state_vector,
 )
 from hybridlab.analysis.norms import whole_system
-from hybridlab.analysis.radau import FUN_SIGNATURE
+from hybridlab.solver import FUN_SIGNATURE
 from hybridlab.analysis.systems import load_system
 from hybridlab.errors import ConfigError, RunError
 from hybridlab.mechanics.generated import system_RS as _rs
@@ -121,7 +121,7 @@ def separation_measures(t: np.ndarray, a: np.ndarray, b: np.ndarray, perturbatio
 def rhs_pair(t, y, p, out):  # type: ignore[no-untyped-def]
     """RS and its twin RS' as one ODE, fun(t, y, p, out) with y = [q, q', qd, qd'] (4 x 12, each in the
     order of system_RS.COORDINATES), so that the first 24 rows are positions whose rates are the next 24
-    (the solver's second-order reduction, radau.solve_radau's ``second_order = 24``)."""
+    (the solver's second-order reduction, solve_radau's ``second_order = 24``)."""
     n = _NQ
     a = np.empty(2 * n)
     b = np.empty(2 * n)

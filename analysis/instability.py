@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from numba import njit, types
 
-from hybridlab.analysis.radau import FUN_SIGNATURE
+from hybridlab.solver import FUN_SIGNATURE
 from hybridlab.analysis.systems import System, load_system
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters

@@ -19,11 +19,11 @@ from hybridlab.mechanics.parameters import CraneParameters
 # The reference system's coordinates in the order of Appendix B, Eq. (B.1).
 STATE_COORDINATES = ("R", "phi", "theta", "gamma", "u1", "u2", "u3", "u4", "u5", "u6", "u7", "u8")
 Method = Literal["radau", "scipy-radau"]
-# Accepted steps without growth after a Newton failure (radau.solve_radau's newton_hold). HS2 with 5
+# Accepted steps without growth after a Newton failure (hybridlab.solver.solve_radau's newton_hold). HS2 with 5
 # stages, Omega = 3.4, rtol 1e-6, t = 300: rejections 1,602 -> 325, LUs 16,866 -> 6,369, 17 % faster;
 # HS1, HS3 and RS have no Newton failures there and are unchanged.
 NEWTON_HOLD = 20
-STAGES = (3, 5)  # the Radau IIA methods of hybridlab.analysis.radau
+STAGES = (3, 5)  # the Radau IIA methods of hybridlab.solver
 
 
 def stages_problems(stages: object) -> list[str]:
@@ -297,17 +297,17 @@ def integrate(
     max_step_windows: list[tuple[float, float, float]] | None = None,
 ) -> tuple[np.ndarray, dict[str, float]]:
     """Integrate ``y' = fun(t, y, p, out)`` from ``y_start`` at ``t_eval[0]`` to ``t_eval[-1]`` with
-    `options` (and radau.solve_radau's `max_step_windows`, method "radau" only).
+    `options` (and hybridlab.solver.solve_radau's `max_step_windows`, method "radau" only).
 
     The one place that turns SolverOptions into a solver call (simulate, and chaos's paired reference).
-    ``fun`` is a generated right-hand side of FUN_SIGNATURE (hybridlab.analysis.radau) whose first
+    ``fun`` is a generated right-hand side of FUN_SIGNATURE (hybridlab.solver) whose first
     ``nq`` rows are q' = qd. Returns y at ``t_eval``, shape (len(t_eval), len(y_start)), and the solver's
     counters; raises RunError (naming `name`) if the solver stops early.
     """
     if options.method == "radau":
-        from hybridlab.analysis.radau import solve_radau
+        from hybridlab.solver import solve_radau
 
-        # Beyond scipy's algorithm (see hybridlab.analysis.radau): finite-difference increments on the
+        # Beyond scipy's algorithm (see hybridlab.solver): finite-difference increments on the
         # scale of the error test (scipy's adaptive ones collapse on the stiff rows and let the rounding
         # of the O(1) interface offsets swamp the other rows), Jacobians not renewed for a single slow
         # Newton step right after the last one, Newton systems reduced by q' = qd, and no step growth

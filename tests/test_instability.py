@@ -21,7 +21,7 @@ from hybridlab.analysis.instability import (
     monitor_states,
 )
 from hybridlab.analysis.monolithic import SolverOptions, observed_solution, resolve_growth, simulate
-from hybridlab.analysis.radau import FUN_SIGNATURE
+from hybridlab.solver import FUN_SIGNATURE
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
 

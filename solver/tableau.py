@@ -1,8 +1,11 @@
 """Constants of the s-stage Radau IIA method (order 2s - 1, stage order s) in the form the solver uses.
 
-Pure numpy, computed once at import by :mod:`hybridlab.analysis.radau` for the 5-stage method (the 3-stage
-one keeps scipy's closed-form constants; ``tests/test_radau.py`` checks that this construction reproduces
-them).  For ``s`` stages (odd, so that ``A^-1`` has one real eigenvalue and ``(s - 1) / 2`` complex pairs):
+Pure numpy. The 3-stage method keeps scipy's closed-form constants (``scipy/integrate/_ivp/radau.py``:
+``C``, ``E``, ``MU_REAL``, ``MU_COMPLEX``, ``T``, ``TI``, ``P``); :func:`radau_iia` constructs them for any
+odd ``s`` (``tests/solver/test_tableau.py`` checks that it reproduces the 3-stage ones and Hairer's
+``COERCV``/``COERTV`` values for ``s = 5``), and :func:`method_constants` packs either set as the
+workspace takes it.  For ``s`` stages (odd, so that ``A^-1`` has one real eigenvalue and ``(s - 1) / 2``
+complex pairs):
 
 * nodes ``c``: the roots of ``P_s(2x - 1) - P_(s-1)(2x - 1)`` (Legendre polynomials; the zeros of the
   Radau right polynomial ``d^(s-1)/dx^(s-1) [x^(s-1) (x - 1)^s]``), ``c_s = 1``, polished by Newton steps;
@@ -37,6 +40,38 @@ from math import factorial
 
 import numpy as np
 from numpy.polynomial import legendre
+
+# --- the 3-stage method (scipy's radau.py) -----------------------------------------------------------
+S6 = 6**0.5
+C = np.array([(4 - S6) / 10, (4 + S6) / 10, 1.0])
+E = np.array([-13 - 7 * S6, -13 + 7 * S6, -1.0]) / 3
+MU_REAL = 3 + 3 ** (2 / 3) - 3 ** (1 / 3)
+MU_COMPLEX = 3 + 0.5 * (3 ** (1 / 3) - 3 ** (2 / 3)) - 0.5j * (3 ** (5 / 6) + 3 ** (7 / 6))
+T = np.array(
+    [
+        [0.09443876248897524, -0.14125529502095421, 0.03002919410514742],
+        [0.25021312296533332, 0.20412935229379994, -0.38294211275726192],
+        [1.0, 1.0, 0.0],
+    ]
+)
+TI = np.array(
+    [
+        [4.17871859155190428, 0.32768282076106237, 0.52337644549944951],
+        [-4.17871859155190428, -0.32768282076106237, 0.47662355450055044],
+        [0.50287263494578682, -2.57192694985560522, 0.59603920482822492],
+    ]
+)
+P = np.array(
+    [
+        [13 / 3 + 7 * S6 / 3, -23 / 3 - 22 * S6 / 3, 10 / 3 + 5 * S6],
+        [13 / 3 - 7 * S6 / 3, -23 / 3 + 22 * S6 / 3, 10 / 3 - 5 * S6],
+        [1 / 3, -8 / 3, 10 / 3],
+    ]
+)
+NEWTON_MAXITER = 6  # scipy's limit of simplified Newton iterations per step (3 stages)
+# radau.f allows NS = 5 five Newton iterations more than NS = 3 (NIT + 5; 12 with its default NIT = 7)
+NEWTON_MAXITER_5 = NEWTON_MAXITER + 5
+STAGES = (3, 5)  # the methods solve_radau offers
 
 
 @dataclass(frozen=True)
@@ -140,3 +175,48 @@ def radau_iia(s: int) -> RadauTableau:
     v_dense = c[:, None] ** np.arange(1, s + 1)[None, :]  # V_ik = c_i^(k+1)
     p = np.linalg.inv(v_dense).T
     return RadauTableau(c=c, a=a, t=t, ti=ti, mu_real=mu_real, mu_complex=mu_complex, e=e, p=p)
+
+
+#: the method constants as the workspace takes them (:func:`method_constants`)
+MethodConstants = tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, int, bool
+]
+
+
+def _pack(
+    c: np.ndarray,
+    t: np.ndarray,
+    ti: np.ndarray,
+    e: np.ndarray,
+    p: np.ndarray,
+    mu_real: float,
+    mu_complex: np.ndarray,
+    newton_maxiter: int,
+    mean_rate: bool,
+) -> MethodConstants:
+    """``(c, T, TI, TI_complex, E, P^T, mu_real, mu_complex, newton_maxiter, mean_rate)``, contiguous, with
+    ``TI_complex[k] = TI[2k+1] + i TI[2k+2]`` (the rows of ``TI`` that give the unknown of complex pair
+    ``k``) and ``mean_rate`` the choice of Newton contraction estimate (``collocation.solve_collocation``).
+    """
+    ti_complex = ti[1::2] + 1j * ti[2::2]
+    arrays = (c, t, ti, ti_complex, e, p.T)
+    c_, t_, ti_, tic_, e_, p_ = (np.ascontiguousarray(a) for a in arrays)
+    mu_c = np.ascontiguousarray(mu_complex, dtype=np.complex128)
+    return (c_, t_, ti_, tic_, e_, p_, float(mu_real), mu_c, int(newton_maxiter), bool(mean_rate))
+
+
+def _five_stage() -> MethodConstants:
+    tab = radau_iia(5)
+    return _pack(tab.c, tab.t, tab.ti, tab.e, tab.p, tab.mu_real, tab.mu_complex, NEWTON_MAXITER_5, True)
+
+
+_METHODS: dict[int, MethodConstants] = {
+    3: _pack(C, T, TI, E, P, MU_REAL, np.array([MU_COMPLEX]), NEWTON_MAXITER, False),
+    5: _five_stage(),
+}
+
+
+def method_constants(stages: int) -> MethodConstants:
+    """The constants of the 3-stage (scipy's closed forms, scipy's contraction estimate) or the 5-stage
+    method (:func:`radau_iia`; 11 Newton iterations and RADAU's mean contraction estimate)."""
+    return _METHODS[stages]
