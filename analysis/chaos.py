@@ -51,11 +51,11 @@ from hybridlab.analysis.monolithic import (
     state_vector,
 )
 from hybridlab.analysis.norms import whole_system
-from hybridlab.solver import FUN_SIGNATURE
 from hybridlab.analysis.systems import load_system
 from hybridlab.errors import ConfigError, RunError
 from hybridlab.mechanics.generated import system_RS as _rs
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.solver import FUN_SIGNATURE
 
 Regime = Literal["regular", "sensitive", "chaotic"]
 SENSITIVE_GROWTH = 1e3

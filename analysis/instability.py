@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 from numba import njit, types
 
-from hybridlab.solver import FUN_SIGNATURE
 from hybridlab.analysis.systems import System, load_system
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.solver import FUN_SIGNATURE
 
 MIN_FREQUENCY = 100.0  # rad/s: slower modes are the crane's large motion, not frozen-time growth rates
 COARSE_STEP = 0.5  # s between the first samples

@@ -19,7 +19,7 @@ from hybridlab.mechanics.parameters import CraneParameters
 # The reference system's coordinates in the order of Appendix B, Eq. (B.1).
 STATE_COORDINATES = ("R", "phi", "theta", "gamma", "u1", "u2", "u3", "u4", "u5", "u6", "u7", "u8")
 Method = Literal["radau", "scipy-radau"]
-# Accepted steps without growth after a Newton failure (hybridlab.solver.solve_radau's newton_hold). HS2 with 5
+# Accepted steps without growth after a Newton failure (solve_radau's newton_hold). HS2 with 5
 # stages, Omega = 3.4, rtol 1e-6, t = 300: rejections 1,602 -> 325, LUs 16,866 -> 6,369, 17 % faster;
 # HS1, HS3 and RS have no Newton failures there and are unchanged.
 NEWTON_HOLD = 20

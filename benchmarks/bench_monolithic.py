@@ -5,7 +5,7 @@ reference solve.
                                           [--skip-baseline]
 
 Rows: the baseline ``solve_ivp(method="Radau")`` on the numba right-hand side (rtol 1e-8, atol 1e-10);
-"ours", the default solver (``hybridlab.analysis.radau``, 5-stage Radau IIA) at ``--rtol`` (1e-7, atol =
+"ours", the default solver (``hybridlab.solver``, 5-stage Radau IIA) at ``--rtol`` (1e-7, atol =
 rtol / 100), the tolerance at which it is at least as accurate as the baseline here; "ours-3", the 3-stage
 method of the same solver (with simulate's options) at the baseline's tolerances; "ours-1e-8", the default
 solver at the baseline's tolerances; the reference (5 stages, rtol 1e-10, atol 1e-12) and a tighter solve

@@ -1,4 +1,4 @@
-"""The 3-stage (order 5) against the 5-stage (order 9) Radau IIA of hybridlab.analysis.radau on one crane run.
+"""The 3-stage (order 5) against the 5-stage (order 9) Radau IIA of hybridlab.solver on one crane run.
 
     python benchmarks/bench_radau_stages.py [--system HS1] [--omega 1.75] [--duration 1000]
         [--rtols 1e-6 1e-7 1e-8 1e-9] [--stages 3 5] [--repeat 2] [--reference-rtol 1e-11] [--target 3.2e-5]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 CACHE_ENV = "NUMBA_CACHE_DIR"
 #: the package folder whose `__pycache__` numba writes first: the generated equations, the bulk of it
-_SOURCE_DIRS = ("mechanics/generated", "mechanics", "nodes", "analysis")
+_SOURCE_DIRS = ("mechanics/generated", "mechanics", "solver", "nodes", "analysis")
 
 
 def package_root() -> Path:

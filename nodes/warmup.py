@@ -29,7 +29,8 @@ _STAMPS = "hybridlab-compiled"
 
 def _sources() -> list[Path]:
     """Every module of the packages that hold numba code (in a clone they sit beside `hybridlab/`)."""
-    dirs = [source_dir(d) for d in ("mechanics", "nodes", "analysis")]  # the folders with numba kernels
+    # the folders with numba kernels
+    dirs = [source_dir(d) for d in ("mechanics", "solver", "nodes", "analysis")]
     return sorted(p for d in dirs if d.is_dir() for p in d.rglob("*.py"))
 
 

@@ -232,7 +232,8 @@ def solve_radau(
 
     ``fun(t, y, params, out)`` and ``jac(t, y, params, out2d)`` are numba ``@njit`` functions (see
     :mod:`hybridlab.solver`); ``jac=None`` uses scipy's finite-difference Jacobian.  ``atol`` is a
-    scalar or an array of shape (n,).  ``max_steps`` bounds the number of accepted steps (status -2 when reached).
+    scalar or an array of shape (n,).  ``max_steps`` bounds the number of accepted steps (status -2
+    when reached).
 
     Options beyond scipy (the defaults reproduce scipy's algorithm):
 

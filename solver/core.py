@@ -167,9 +167,10 @@ def integrate(fun, jac, ws):
     if ws.first_step > 0:
         ws.h_abs = ws.first_step
     else:
+        t_bound, max_step, direction, expo = ws.t_bound, ws.max_step, ws.direction, ws.expo
+        rtol, atol, params = ws.rtol, ws.atol, ws.params
         ws.h_abs = select_initial_step(
-            fun, t, y, ws.t_bound, ws.max_step, f, ws.direction, ws.rtol, ws.atol, ws.params, ws.w1, ws.w2,
-            ws.expo,
+            fun, t, y, t_bound, max_step, f, direction, rtol, atol, params, ws.w1, ws.w2, expo
         )
         ws.nfev += 1
     evaluate_jacobian(fun, jac, ws, t, y, f)

@@ -21,9 +21,9 @@ from hybridlab.analysis.instability import (
     monitor_states,
 )
 from hybridlab.analysis.monolithic import SolverOptions, observed_solution, resolve_growth, simulate
-from hybridlab.solver import FUN_SIGNATURE
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.solver import FUN_SIGNATURE
 
 BURST = np.array([60.0, 1.0, 1.3, -60.0, 2000.0])  # Re lambda +60 /s on [1, 1.3], -60 elsewhere
 
