@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bench_rerun.py                       # records the run once, then times
     .venv/bin/python benchmarks/bench_rerun.py --mcap runs/<id>/run.mcap --repeat 5
 
-The recording is made once by a real distributed run (`hybridlab.nodes.launcher.launch`, the recorder
+The recording is made once by a real distributed run (`hybridlab.nodes.runtime.launcher.launch`, the recorder
 attached), unless --mcap names an existing one. Then, `--repeat` times, `save_rrd` builds the .rrd in
 this process (median and best reported), one pass split into its phases: reading and decoding the MCAP
 (`read_run`), the view's computations (`load_view`: trajectory, observables, RS reference solve, norms,
@@ -28,10 +28,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import launch
+from hybridlab.config.run import RunConfig
+from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
-from hybridlab.recorder.rerun_view import DEFAULT_SCALE, load_view, save_rrd
+from hybridlab.view.rerun_view import DEFAULT_SCALE, load_view, save_rrd
 
 TARGET = 5.0  # s
 
@@ -39,7 +40,7 @@ TARGET = 5.0  # s
 def record_run(tmp: Path, duration: float, dt: float) -> Path:
     config = RunConfig(run_id="bench-rerun", system="HS1", duration=duration, dt=dt)
     t0 = time.perf_counter()
-    res = launch(config, tmp)
+    res = launch(config, tmp, recorder=recorder_command)
     took = time.perf_counter() - t0
     print(f"recorded HS1 to t = {duration:g}, dt = {dt:g} ({config.steps} steps) in {took:.1f} s")
     return res.run_dir / "run.mcap"
@@ -47,7 +48,7 @@ def record_run(tmp: Path, duration: float, dt: float) -> Path:
 
 def live_cost(tmp: Path, duration: float, dt: float, repeat: int) -> int:
     """Lockstep rate with and without the live view, alternating, in one sitting."""
-    from hybridlab.recorder.rerun_live import LiveView
+    from hybridlab.view.rerun_live import LiveView
 
     rates: dict[str, list[float]] = {"without": [], "with": []}
     for i in range(repeat):
@@ -59,6 +60,7 @@ def live_cost(tmp: Path, duration: float, dt: float, repeat: int) -> int:
                 tmp,
                 on_samples=live.push if live is not None else None,
                 on_batch=live.on_batch if live is not None else None,
+                recorder=recorder_command,
             )
             busy = ""
             if live is not None:

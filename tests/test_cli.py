@@ -166,7 +166,9 @@ def test_help_gives_units_choices_environment_and_version(capsys: pytest.Capture
     code, out, _ = in_process(capsys, "--help")
     assert code == 0
     source = "".join(
-        f.read_text() for d in ("hybridlab", "nodes", "interface", "recorder") for f in Path(d).glob("*.py")
+        f.read_text()
+        for d in ("hybridlab", "cli", "config", "nodes", "interface", "recorder", "view")
+        for f in Path(d).rglob("*.py")
     )
     named = set(re.findall(r"HYBRIDLAB_[A-Z_]+[A-Z]", source)) | {
         f"{v}_FILE" for v in ("HYBRIDLAB_ZENOH_USER", "HYBRIDLAB_ZENOH_PASSWORD")
@@ -253,7 +255,7 @@ def test_a_run_started_by_hand_in_peer_mode_runs_and_is_recorded(by_hand: _Proce
     with --with-recorder, and `hybridlab record --run-id ID --out FILE --config ...`, each in its own
     terminal, no endpoints given; then `replay FILE --publish` into a second `record --all-keys` (and,
     with nobody recording, a replay that says so and exits 3)."""
-    from hybridlab.nodes.config import RunConfig
+    from hybridlab.config.run import RunConfig
     from hybridlab.recorder.reader import read_run
 
     config = RunConfig(run_id=f"byhand-{os.getpid()}", system="HS1", duration=0.05)

@@ -19,17 +19,18 @@ from mcap.writer import Writer
 from rerun.chunk import RrdReader
 
 from hybridlab.analysis.monolithic import simulate
-from hybridlab.analysis.systems import load_system
 from hybridlab.cli import main
+from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.generated import body_cabin_boom
 from hybridlab.mechanics.parameters import CraneParameters
-from hybridlab.nodes.config import RunConfig
-from hybridlab.nodes.launcher import launch
+from hybridlab.mechanics.systems import load_system
+from hybridlab.nodes.runtime.launcher import launch
+from hybridlab.recorder.process import command as recorder_command
 from hybridlab.recorder.reader import read_run
 from hybridlab.recorder.replay import trajectory_from_recording
-from hybridlab.recorder.rerun_geometry import boom_points, crane_geometry
-from hybridlab.recorder.rerun_view import (
+from hybridlab.view.rerun_geometry import boom_points, crane_geometry
+from hybridlab.view.rerun_view import (
     CHANNELS,
     load_view,
     nice_ticks,
@@ -104,7 +105,7 @@ def read_rrd(path: Path) -> Rrd:
 def run(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Run:
     tmp = tmp_path_factory.mktemp(request.param)
     config = RunConfig(run_id=f"view-{request.param}", system=request.param, duration=DURATION)
-    res = launch(config, tmp)
+    res = launch(config, tmp, recorder=recorder_command)
     mcap = res.run_dir / "run.mcap"
     assert mcap.exists(), "the launcher recorded no run.mcap"
     rrd = tmp / "view.rrd"
@@ -343,8 +344,8 @@ def test_tracking_indicator_is_the_enclosed_area() -> None:
 
 
 def test_default_scale_is_the_one_help_shows() -> None:
-    from hybridlab.recorder.rerun_view import DEFAULT_SCALE
-    from hybridlab.view_command import DEFAULT_SCALE_TEXT
+    from hybridlab.cli.view_command import DEFAULT_SCALE_TEXT
+    from hybridlab.view.rerun_view import DEFAULT_SCALE
 
     assert float(DEFAULT_SCALE_TEXT) == DEFAULT_SCALE
 
@@ -407,7 +408,7 @@ def test_the_camera_frames_the_whole_crane(run: Run) -> None:
     enough that every corner of the box is within 27.5 degrees of the line of sight (half the viewer's
     default vertical field of view, 55 degrees), from above the box's middle; the title names the
     support's scale."""
-    from hybridlab.recorder.rerun_geometry import bounds
+    from hybridlab.view.rerun_geometry import bounds
 
     rrd = read_rrd(run.rrd)
     (eye,) = [c for c in rrd.blueprint.values() if "EyeControls3D:position" in c]
