@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hybridlab.analysis.monolithic import Solution
+from hybridlab.analysis.step_times import StepTimes
 from hybridlab.config.run import RunConfig
 from hybridlab.mechanics.systems import system_of
 
@@ -25,6 +26,9 @@ class Trajectory:
     #: per cut joint, the command and achieved pose (n, 3) at steps 0..n-1 (JointSignals), for the
     #: criteria J1-J3 and TI; empty where the run's messages were not gathered (in process)
     signals: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    #: the distribution of the wall time of a step, from the first stage's publish times (None: not
+    #: gathered, in process)
+    step_times: StepTimes | None = None
 
     def solution(self) -> Solution:
         """The run as a `Solution` of its system (q, qd, actuator states) with every observable."""
@@ -44,7 +48,7 @@ class Trajectory:
             y[:, nq + idx] = s[:, len(idx) :]
         if "actuator" in self.states:
             n = len(sys_.split.cuts)
-            # (time, u_p|w|z, joint, channel); a servo-hydraulic channel's own states follow (issue 7)
+            # (time, u_p|w|z, joint, channel); a servo-hydraulic channel's own states follow
             x = self.states["actuator"][:, : 9 * n].reshape(len(self.t), 3, n, 3)
             for k in range(n):
                 y[:, 2 * nq + 9 * k : 2 * nq + 9 * k + 9] = x[:, :, k, :].reshape(len(self.t), 9)

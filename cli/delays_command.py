@@ -1,13 +1,12 @@
 """`hybridlab delays`: the paper's error norms against a lab's transport delay, with and without each
-compensator (issue 7's figure), as a table on stdout and `--out`.csv/.png/.svg."""
+compensator (the delay study's figure), as a table on stdout and `--out`.csv/.png/.svg."""
 
 from __future__ import annotations
 
 import argparse
 import time
 
-from hybridlab.cli.lab_args import lab_from_args
-from hybridlab.cli.run_command import structure_from_args
+from hybridlab.cli.lab_args import lab_from_args, structure_from_args
 from hybridlab.config.lab import COMPENSATORS
 from hybridlab.config.run import RunConfig
 from hybridlab.errors import ConfigError

@@ -1,6 +1,6 @@
 """The coordinator: run configuration, start barrier, health, stop and abort.
 
-It is not a clock (a per-step tick costs two hops, MEASURED.md): it waits for every role's Hello
+It is not a clock (a per-step tick would cost two hops): it waits for every role's Hello
 (protocol version, config hash, and in peer mode a direct link to every other node), sends Start,
 then only watches: it collects the nodes' sampled states (progress and the result), notices a node
 whose liveliness token disappears before its Done, relays aborts, and ends when every role is Done.
@@ -186,8 +186,8 @@ def run_coordinator(
         states[r] = np.array([got[k] for k in range(0, n * every, every)])
     overruns = max((d.overruns for d in board.done.values()), default=0)
     with board.lock:
-        joint_signals = signals.joint_signals()
-    return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns, joint_signals)
+        joint_signals, step_times = signals.joint_signals(), signals.step_times()
+    return Trajectory(config, np.arange(n) * config.dt_out, states, wall, overruns, joint_signals, step_times)
 
 
 def _culprit(stalls: dict[str, tuple[str, int, str, float]]) -> AbortError:

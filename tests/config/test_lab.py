@@ -1,4 +1,4 @@
-"""A lab's imperfections (issue 7): transport delay, compensation, the servo-hydraulic actuator, sensors.
+"""A lab's imperfections: transport delay, compensation, the servo-hydraulic actuator, sensors.
 
 Each is checked against an exact answer: a delayed linear actuator is the undelayed one shifted in time;
 Horiuchi's extrapolation and the ATS compensator undo a delay; the servo loop follows its closed-form
@@ -420,7 +420,7 @@ def test_the_ats_drift_flag_sets_the_lab_limit() -> None:
 
 def _readme_lab_example() -> str:
     """The `--lab FILE` example of the README, as it is written there."""
-    text = " ".join((Path(__file__).parents[1] / "README.md").read_text().split())
+    text = " ".join((Path(__file__).parents[2] / "README.md").read_text().split())
     start = text.index("`--lab FILE` sets them per channel")
     start = text.index('`{"default"', start) + 1
     return text[start : text.index("`", start)]
