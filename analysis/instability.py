@@ -30,10 +30,10 @@ from typing import Any
 import numpy as np
 from numba import njit, types
 
-from hybridlab.analysis.radau import FUN_SIGNATURE
 from hybridlab.errors import ConfigError
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.mechanics.systems import System, load_system
+from hybridlab.solver import FUN_SIGNATURE
 
 MIN_FREQUENCY = 100.0  # rad/s: slower modes are the crane's large motion, not frozen-time growth rates
 COARSE_STEP = 0.5  # s between the first samples
@@ -57,7 +57,7 @@ _FD_STEP = float(np.finfo(float).eps) ** 0.5  # forward differences: relative er
     ),
     cache=True,
 )
-def _jacobians(fun, t, y, p, scale, out):  # type: ignore[no-untyped-def]
+def _jacobians(fun, t, y, p, scale, out):
     """out[k] = df/dy at (t[k], y[k]) by forward differences with h_j = sqrt(eps) max(|y_j|, scale)."""
     n = y.shape[1]
     yy = np.empty(n)

@@ -17,20 +17,17 @@ import zenoh
 from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.summary import summarise
 from hybridlab.cli.compile_command import compile_solver
-from hybridlab.cli.lab_args import lab_from_args
+from hybridlab.cli.lab_args import lab_from_args, structure_from_args
 from hybridlab.cli.summary_text import summary_text
 from hybridlab.config.fmu_mapping import FmuMapping
 from hybridlab.config.run import Limits, RunConfig, default_max_kinetic_energy, new_run_id
-from hybridlab.errors import EXIT_ABORTED, AbortError, ConfigError
+from hybridlab.errors import EXIT_ABORTED, AbortError
 from hybridlab.interface.transport import Security, zenoh_config
-from hybridlab.jsonfile import read_json
-from hybridlab.mechanics.linear import LinearStructure
 from hybridlab.mechanics.parameters import CraneParameters
 from hybridlab.nodes.roles.fmu import resolve_run
 from hybridlab.nodes.runtime.launcher import launch
 from hybridlab.nodes.runtime.warmup import is_compiled
 from hybridlab.recorder import process as recorder_process
-from hybridlab.recorder.step_times import file_step_times
 
 if TYPE_CHECKING:
     from hybridlab.analysis.monolithic import Solution
@@ -145,20 +142,6 @@ class _Bar:
             print(file=sys.stderr)
 
 
-def structure_from_args(args: argparse.Namespace) -> LinearStructure | None:
-    """The linear structure of `--system linear` (its defaults, or `--structure FILE`); None otherwise."""
-
-    path = getattr(args, "structure", None)
-    if args.system != "linear":
-        if path is not None:
-            raise ConfigError(f"--structure {path}: only for --system linear, not {args.system!r}")
-        return None
-    if path is None:
-        return LinearStructure()
-    data = read_json(path, "--structure")
-    return RunConfig.from_dict({"run_id": "x", "system": "linear", "structure": data}).structure
-
-
 class _References:
     """The monolithic solutions a run's summary compares with (its system and RS), solved in a thread
     while the distributed run goes: the lab roles step on their own CPU, and on a first run the
@@ -252,7 +235,7 @@ def run_command(args: argparse.Namespace) -> int:
     mcap = res.run_dir / "run.mcap"
     if references.thread.is_alive():
         print("computing the monolithic references (the first run also compiles the solver)", file=sys.stderr)
-    result = summarise(config, traj, traj.signals, references.get(), file_step_times(mcap, config))
+    result = summarise(config, traj, references=references.get())
     print(summary_text(result))
     np.savez_compressed(res.run_dir / "trajectory.npz", t=traj.t, **traj.states)
     print(f"saved {res.run_dir}" + (f" (recording: {mcap})" if mcap.exists() else ""))
