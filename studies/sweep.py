@@ -30,7 +30,20 @@ from typing import Any
 
 import numpy as np
 
+from hybridlab.analysis.instability import InstabilityReport, compare_with_reference, monitor
+from hybridlab.analysis.modes import free_vibration_spectrum
+from hybridlab.analysis.monolithic import (
+    Solution,
+    SolverOptions,
+    simulate,
+    stages_problems,
+    tolerance_problems,
+)
+from hybridlab.analysis.norms import error_norms
 from hybridlab.errors import ConfigError
+from hybridlab.mechanics.parameters import CraneParameters
+from hybridlab.mechanics.systems import load_system
+from hybridlab.studies.chaos import reference_with_twin
 
 PAPER_GRID = "0.1:10:0.05"  # Sec. 4: Omega from 0.1 to 10 with a step of 0.05
 QUICK_GRID = "0.5:9.5:1.5"
@@ -144,10 +157,6 @@ class RunSettings:
         ]
         if not isinstance(self.resolve_growth, bool):
             problems.append(f"resolve_growth = {self.resolve_growth!r} must be true or false")
-        from hybridlab.analysis.monolithic import (  # (lazy, as everywhere in this module)
-            stages_problems,
-            tolerance_problems,
-        )
 
         problems += tolerance_problems(self.rtol, self.atol)
         problems += stages_problems(self.stages)
@@ -263,13 +272,11 @@ class ReferenceRun:
 
 
 def _params(settings: RunSettings, omega: float) -> Any:
-    from hybridlab.mechanics.parameters import CraneParameters
 
     return CraneParameters().with_excitation(A=settings.amplitude, Omega=omega)
 
 
 def _options(settings: RunSettings) -> Any:
-    from hybridlab.analysis.monolithic import SolverOptions
 
     return SolverOptions(
         rtol=settings.rtol,
@@ -295,8 +302,6 @@ def _record(system: str, omega: float, settings: RunSettings) -> dict[str, Any]:
 def reference_task(settings: RunSettings, omega: float, with_chaos: bool) -> ReferenceRun:
     """Solve RS at `omega`; with `with_chaos`, together with its twin for the sensitivity (one paired
     solve, chaos.reference_with_twin)."""
-    from hybridlab.analysis.monolithic import simulate
-    from hybridlab.studies.chaos import reference_with_twin
 
     start = time.perf_counter()
     params, options = _params(settings, omega), _options(settings)
@@ -306,7 +311,6 @@ def reference_task(settings: RunSettings, omega: float, with_chaos: bool) -> Ref
         )
     else:
         sol = simulate("RS", params, duration=settings.duration, options=options)
-    from hybridlab.analysis.instability import monitor
 
     rec = _record("RS", omega, settings) | {"status": "ok", "solver": sol.stats}
     rec["growth"] = monitor(sol).as_dict()  # the structure's own growing modes (instability)
@@ -323,10 +327,6 @@ def reference_record(ref: ReferenceRun) -> dict[str, Any]:
 
 def hybrid_task(settings: RunSettings, system: str, omega: float, ref: ReferenceRun) -> dict[str, Any]:
     """Solve `system` at `omega` and its norms of Eqs. (163)-(165) against the RS run `ref`."""
-    from hybridlab.analysis.instability import InstabilityReport, compare_with_reference, monitor
-    from hybridlab.analysis.monolithic import Solution, simulate
-    from hybridlab.analysis.norms import error_norms
-    from hybridlab.mechanics.systems import load_system
 
     start = time.perf_counter()
     params = _params(settings, omega)
@@ -347,7 +347,6 @@ def hybrid_task(settings: RunSettings, system: str, omega: float, ref: Reference
 
 def spectrum_task(settings: RunSettings, system: str) -> dict[str, Any]:
     """The unforced free-vibration spectrum of `system` (Sec. 4.3, Fig. 16; modes.free_vibration_spectrum)."""
-    from hybridlab.analysis.modes import free_vibration_spectrum
 
     start = time.perf_counter()
     opts = replace(_options(settings), dt_out=0.05)
@@ -364,7 +363,6 @@ def spectrum_task(settings: RunSettings, system: str) -> dict[str, Any]:
 
 def warm_up(systems: tuple[str, ...]) -> float:
     """Load (or compile) the numba code of `systems` and the solver in this process; seconds taken."""
-    from hybridlab.analysis.monolithic import SolverOptions, simulate
 
     start = time.perf_counter()
     for s in systems:
