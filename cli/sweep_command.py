@@ -182,7 +182,7 @@ def sweep_command(args: argparse.Namespace) -> int:
     rows = collect_rows(config)
     table = write_table(rows, config.out / "norms.csv")
     figures = write_figures(rows, config)
-    report = write_report(rows, config, figures, outcome=outcome, workers=workers)
+    report = write_report(rows, config, figures, outcome=outcome, workers=workers, checks=checks)
     if checks:
         with open(report, "a") as f:
             f.write("\n" + report_section(checks, config.settings, args.verify_factor))
