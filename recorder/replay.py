@@ -37,7 +37,7 @@ PUBLISH_LINGER = 0.5  # s the session stays open after the last put, so the tx q
 
 def _states(rec: Recording, config: Any, role: str) -> dict[int, np.ndarray]:
     return {
-        m.message.step: np.asarray(m.message.values)  # type: ignore[union-attr]
+        m.message.step: np.asarray(m.message.values)
         for m in rec.on(keys.state(config.run_id, role))
     }
 
@@ -76,8 +76,8 @@ def signal_series(rec: Recording) -> dict[tuple[str, str], SignalSeries]:
             message = item.message
             if message is None:
                 continue
-            values = np.asarray(message.values)  # type: ignore[union-attr]
-            for i, joint in enumerate(message.joints):  # type: ignore[union-attr]
+            values = np.asarray(message.values)
+            for i, joint in enumerate(message.joints):
                 rows.setdefault((item.kind, joint), {}).setdefault(message.step, (message.t, values[i]))
     out = {}
     for (kind, joint), by_step in rows.items():
@@ -409,7 +409,7 @@ def substitute(rec: Recording, role: str) -> SubstituteReport:
 
     def rows_of(signal: Any) -> dict[int, np.ndarray]:
         key = keys.signal(run, signal.producer, signal.consumer, signal.kind)
-        return {m.message.step: np.asarray(m.message.values) for m in rec.on(key)}  # type: ignore[union-attr]
+        return {m.message.step: np.asarray(m.message.values) for m in rec.on(key)}
 
     inputs = {s: rows_of(s) for s in node.inputs}
     outputs = {s: rows_of(s) for s in node.outputs}

@@ -156,7 +156,7 @@ def _segments(
     return out or [(t0, t_bound, max_step)]
 
 
-def _run_segments(run, segments, y0, t_ev, first_h, max_steps):  # type: ignore[no-untyped-def]
+def _run_segments(run, segments, y0, t_ev, first_h, max_steps):
     """The loop over each segment in turn from the state reached, sampled at the t_eval points of the
     segment (a segment's end is sampled too, for the next one's start); counters summed."""
     n = y0.shape[0]

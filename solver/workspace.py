@@ -27,7 +27,7 @@ from hybridlab.solver.numerics import EPS, SQRT_EPS, jit
 class WorkspaceType(types.StructRef):
     """The numba type of a :class:`Workspace` (fields as given, literal types widened)."""
 
-    def preprocess_fields(self, fields):  # type: ignore[no-untyped-def]
+    def preprocess_fields(self, fields):
         return tuple((name, types.unliteral(typ)) for name, typ in fields)
 
 
@@ -142,7 +142,7 @@ WORKSPACE_TYPE = WorkspaceType(_FIELDS)
 METHOD_TYPE = types.Tuple((_vec, _mat, _mat, _cmat, _vec, _mat, _f8, _cvec, _i8, _b1))
 
 
-def _fill(ws, n, m1, method, rtol, atol, params, fd_scale, use_jac, min_jac_age, newton_hold):  # type: ignore[no-untyped-def]
+def _fill(ws, n, m1, method, rtol, atol, params, fd_scale, use_jac, min_jac_age, newton_hold):
     """Set the options and the method's constants of ``ws`` and allocate its arrays."""
     c, t_mat, ti, ti_complex, e, pt, mu_real, mu_complex, newton_maxiter, mean_rate = method
     s = c.shape[0]
@@ -203,7 +203,7 @@ def _fill(ws, n, m1, method, rtol, atol, params, fd_scale, use_jac, min_jac_age,
     ws.scale_c = np.empty((n_pairs, 1), dtype=np.complex128)
 
 
-def _start(ws, t0, t_bound, y0, t_eval, y_out, n_out, first_step, max_step, max_steps):  # type: ignore[no-untyped-def]
+def _start(ws, t0, t_bound, y0, t_eval, y_out, n_out, first_step, max_step, max_steps):
     """Set ``ws`` up for one integration from ``(t0, y0)`` to ``t_bound``; zero the counters."""
     ws.t_bound = t_bound
     ws.direction = 1.0 if t_bound > t0 else -1.0
@@ -230,13 +230,13 @@ def _start(ws, t0, t_bound, y0, t_eval, y_out, n_out, first_step, max_step, max_
     ws.hold = 0
 
 
-def _counts(ws):  # type: ignore[no-untyped-def]
+def _counts(ws):
     """``(t, status, n_out, nfev, njev, nlu, nsteps, nrejected)`` of the last integration."""
     return ws.t, ws.status, ws.n_out, ws.nfev, ws.njev, ws.nlu, ws.nsteps, ws.nrejected
 
 
 @jit
-def _new_compiled(n, m1, method, rtol, atol, params, fd_scale, use_jac, min_jac_age, newton_hold):  # type: ignore[no-untyped-def]
+def _new_compiled(n, m1, method, rtol, atol, params, fd_scale, use_jac, min_jac_age, newton_hold):
     ws = structref.new(WORKSPACE_TYPE)
     _fill_compiled(ws, n, m1, method, rtol, atol, params, fd_scale, use_jac, min_jac_age, newton_hold)
     return ws
@@ -287,7 +287,7 @@ def new_workspace(
         ws = SimpleNamespace()
         _fill(ws, *args)
         return ws  # type: ignore[return-value]
-    return _new_compiled(*args)  # type: ignore[no-any-return]
+    return _new_compiled(*args)
 
 
 def start_segment(
@@ -309,4 +309,4 @@ def start_segment(
 
 def counts(ws: Workspace) -> tuple[float, int, int, int, int, int, int, int]:
     """``(t, status, n_out, nfev, njev, nlu, nsteps, nrejected)`` of the last integration of ``ws``."""
-    return _counts_compiled(ws)  # type: ignore[no-any-return]
+    return _counts_compiled(ws)

@@ -118,7 +118,7 @@ def separation_measures(t: np.ndarray, a: np.ndarray, b: np.ndarray, perturbatio
 
 
 @njit(FUN_SIGNATURE, cache=True)
-def rhs_pair(t, y, p, out):  # type: ignore[no-untyped-def]
+def rhs_pair(t, y, p, out):
     """RS and its twin RS' as one ODE, fun(t, y, p, out) with y = [q, q', qd, qd'] (4 x 12, each in the
     order of system_RS.COORDINATES), so that the first 24 rows are positions whose rates are the next 24
     (the solver's second-order reduction, solve_radau's ``second_order = 24``)."""

@@ -488,7 +488,7 @@ def _publishers(
         t = t_of(k)
         for s, v in rows.items():
             kind, joints, put, key = out[s]
-            data = encode(kind(run, k, t, joints, v))  # type: ignore[call-arg]
+            data = encode(kind(run, k, t, joints, v))
             put(data)
             outbox.add(key, data, k)
 

@@ -31,8 +31,8 @@ def hs3_computational(fail_at: tuple[int, int] | None = None) -> tuple[StepNode,
         log.append(("step", k, i, sorted(s.kind for s in rows)))
         return {}
 
-    node.initial_stage = initial_stage  # type: ignore[method-assign]
-    node.step_stage = step_stage  # type: ignore[method-assign]
+    node.initial_stage = initial_stage
+    node.step_stage = step_stage
     return node, log
 
 
