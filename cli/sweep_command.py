@@ -121,9 +121,11 @@ def dask_client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
 class ProgressBar:
     """One line on stderr: a bar, runs done, failures, elapsed and an estimate of the time left."""
 
-    def __init__(self, stream: TextIO = sys.stderr, width: int = 30) -> None:
-        self.stream, self.width = stream, width
-        self.tty = stream.isatty()
+    def __init__(self, stream: TextIO | None = None, width: int = 30) -> None:
+        # sys.stderr as it is when the bar is made (a default bound at import would keep a stream
+        # that has since been replaced and closed)
+        self.stream, self.width = (sys.stderr if stream is None else stream), width
+        self.tty = self.stream.isatty()
         self.last_print = 0.0
 
     def __call__(self, p: Progress) -> None:
