@@ -6,6 +6,9 @@ exit code.
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
+
 
 class HybridlabError(Exception):
     """Base class of every error hybridlab raises on purpose."""
@@ -54,3 +57,16 @@ def failure(e: BaseException) -> tuple[int, str] | None:
     if isinstance(e, OSError):
         return EXIT_BAD_INPUT, f"hybridlab: error: {e.strerror or e}: {e.filename or ''}".rstrip(": ")
     return None
+
+
+def exit_status(call: Callable[[], int]) -> int:
+    """`call()`'s exit status, or, if it raised an error hybridlab raises on purpose, that error's status
+    with its one line on stderr (an entry point's last step: no traceback for a known failure)."""
+    try:
+        return call()
+    except BaseException as e:
+        known = failure(e)
+        if known is None:
+            raise
+        print(known[1], file=sys.stderr)
+        return known[0]

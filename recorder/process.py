@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
-from hybridlab.errors import EXIT_ABORTED, ConfigError, failure
+from hybridlab.errors import EXIT_ABORTED, ConfigError, exit_status
 
 if TYPE_CHECKING:
     import zenoh
@@ -109,12 +109,5 @@ if __name__ == "__main__":
     parser.add_argument("--mode", choices=("peer", "client"), default="peer")
     parser.add_argument("--listen", action="append", default=[])
     parser.add_argument("--connect", action="append", default=[])
-    try:
-        status = _run(parser.parse_args())
-    except BaseException as e:
-        known = failure(e)
-        if known is None:
-            raise
-        print(known[1], file=sys.stderr)
-        status = known[0]
-    raise SystemExit(status)
+    arguments = parser.parse_args()
+    raise SystemExit(exit_status(lambda: _run(arguments)))

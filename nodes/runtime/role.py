@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 from hybridlab.config.run import RunConfig
-from hybridlab.errors import EXIT_ABORTED, AbortError, ConfigError, failure
+from hybridlab.errors import EXIT_ABORTED, AbortError, ConfigError, exit_status
 
 if TYPE_CHECKING:
     import zenoh
@@ -124,12 +124,5 @@ def run(args: argparse.Namespace) -> int:
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(prog="python -m hybridlab.nodes.runtime.role", description=__doc__)
     add_arguments(parser)
-    try:
-        status = run(parser.parse_args())
-    except BaseException as e:
-        known = failure(e)
-        if known is None:
-            raise
-        print(known[1], file=sys.stderr)
-        status = known[0]
-    raise SystemExit(status)
+    arguments = parser.parse_args()
+    raise SystemExit(exit_status(lambda: run(arguments)))
