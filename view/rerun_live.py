@@ -32,10 +32,11 @@ from hybridlab.analysis.criteria import Tracking, joint_tracking
 from hybridlab.analysis.monolithic import SolverOptions, simulate
 from hybridlab.analysis.trajectory import Trajectory
 from hybridlab.config.run import RunConfig
-from hybridlab.errors import CodecError, ConfigError
-from hybridlab.interface import codec, keys
+from hybridlab.errors import ConfigError
+from hybridlab.interface import keys
 from hybridlab.interface import messages as msg
 from hybridlab.mechanics.splits import get_split
+from hybridlab.nodes.runtime.signals import batch_messages
 from hybridlab.recorder.replay import SIGNAL_KINDS
 from hybridlab.view.rerun_geometry import camera_for, crane_geometry
 from hybridlab.view.rerun_view import (
@@ -224,27 +225,22 @@ class LiveView:
             log_norms(self.send, norms, np.asarray(self._samples, dtype=np.int64), start=self._norms_sent)
             self._norms_sent = n
 
+    def _kind_of(self, key: str) -> str | None:
+        """The signal kind of `key` (None: not a signal), parsed once per key."""
+        if key not in self._kinds:
+            try:
+                parsed = keys.parse(key)
+                ok = parsed.category == "sig" and parsed.kind in SIGNAL_KINDS
+                self._kinds[key] = parsed.kind if ok else None
+            except ConfigError:
+                self._kinds[key] = None
+        return self._kinds[key]
+
     def _decode(self) -> None:
         batches, self._batches = self._batches, []
         run = self.config.run_id
         for batch in batches:
-            for key, payload in zip(batch.keys, batch.payloads, strict=True):
-                kind = self._kinds.get(key, "")
-                if kind == "":
-                    try:
-                        parsed = keys.parse(key)
-                        kind = (
-                            parsed.kind if parsed.category == "sig" and parsed.kind in SIGNAL_KINDS else None
-                        )
-                    except ConfigError:
-                        kind = None
-                    self._kinds[key] = kind
-                if kind is None:
-                    continue
-                try:
-                    m = codec.decode(kind, payload)
-                except CodecError:
-                    continue
+            for _key, kind, m, _sent in batch_messages(batch, self._kind_of):
                 if m.run_id != run:
                     continue
                 values = np.asarray(m.values)

@@ -10,6 +10,9 @@ give the wall time of every step (`hybridlab.analysis.step_times`), as a recordi
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from typing import Any
+
 import numpy as np
 
 from hybridlab.analysis.step_times import StepTimes, step_intervals
@@ -21,6 +24,22 @@ from hybridlab.interface import messages as msg
 
 KINDS = ("command", "achieved")
 POSE = 3  # x [m], y [m], delta [rad]: the columns the criteria use
+
+
+def batch_messages(
+    batch: msg.Batch, kind_of: Callable[[str], str | None]
+) -> Iterator[tuple[str, str, Any, int]]:
+    """(key, kind, message, publish time [ns]) of every message of `batch` whose key `kind_of` names a
+    kind for, decoded; a payload that does not decode is skipped (the recorder keeps it as rejected)."""
+    for key, payload, sent in zip(batch.keys, batch.payloads, batch.publish_times, strict=True):
+        kind = kind_of(key)
+        if kind is None:
+            continue
+        try:
+            m = codec.decode(kind, payload)
+        except CodecError:
+            continue
+        yield key, kind, m, sent
 
 
 def first_signal_key(config: RunConfig) -> str | None:
@@ -55,14 +74,7 @@ class InterfaceSignals:
 
     def add_batch(self, batch: msg.Batch) -> None:
         """Take the Command and Achieved messages of one node's Batch (others are skipped)."""
-        for key, payload, sent in zip(batch.keys, batch.payloads, batch.publish_times, strict=True):
-            kind = self.kind_of.get(key)
-            if kind is None:
-                continue
-            try:
-                m = codec.decode(kind, payload)
-            except CodecError:
-                continue
+        for key, kind, m, sent in batch_messages(batch, self.kind_of.get):
             if key == self.first_key and 0 <= m.step < len(self.published):
                 self.published_ns[m.step], self.published[m.step] = sent, True
             values = np.asarray(m.values)
