@@ -40,13 +40,15 @@ def main(conf: zenoh.Config, config: RunConfig, role: str, *, peer_mode: bool, w
     """Run `role` of `config` on a zenoh session opened with `conf`; 0 when the run completed, 3 when it
     was aborted (this role's line on stderr says why)."""
     # lazy: the command line builds its `node` parser from this module without loading zenoh or a role
-    from hybridlab.nodes.runtime.coordinator import run_coordinator
     from hybridlab.nodes.runtime.inprocess import make_node
     from hybridlab.nodes.runtime.shell import log, run_node
     from hybridlab.nodes.runtime.warmup import prepare
 
     check_role(role)
     if role == "coordinator":
+        # lazy: the coordinator's trajectory loads the monolithic solver, which no other role needs
+        from hybridlab.nodes.runtime.coordinator import run_coordinator
+
         traj = run_coordinator(
             conf, config, peer_mode=peer_mode, listeners=("recorder",) if with_recorder else ()
         )
