@@ -50,9 +50,10 @@ def config_from_args(args: argparse.Namespace) -> SweepConfig:
     omegas: tuple[float, ...] = ()
     systems: tuple[str, ...] = ()
     spec = args.omega if args.omega is not None else (QUICK_GRID if args.quick else PAPER_GRID)
-    for parse, text in ((parse_omega_spec, spec), (parse_systems, args.systems)):
+    parsers = ((parse_omega_spec, spec, "--omega"), (parse_systems, args.systems, "--systems"))
+    for parse, text, flag in parsers:
         try:
-            value = parse(text)
+            value = parse(text, flag)
         except ConfigError as e:
             problems += e.problems
             continue

@@ -57,14 +57,14 @@ def omega_key(omega: float) -> str:
     return format(omega, ".10g")
 
 
-def parse_omega_spec(text: str) -> tuple[float, ...]:
+def parse_omega_spec(text: str, name: str = "the Omega grid") -> tuple[float, ...]:
     """Omega values from comma-separated items, each 'START:STOP:STEP' (STOP included) or one number.
 
     '0.1:10:0.05' is the paper's grid (199 values); '0.1:10:0.5,1.6:1.9:0.05' adds a dense patch.
-    Values come sorted, without repeats. Raises ConfigError naming the value: every Omega must be a
-    finite number >= 0, STEP > 0, STOP >= START.
+    Values come sorted, without repeats. Raises ConfigError naming the value (and `name`, where it came
+    from): every Omega must be a finite number >= 0, STEP > 0, STOP >= START.
     """
-    where = f"--omega {text!r}"
+    where = f"{name} {text!r}"
     items = [p.strip() for p in text.split(",")]
     if not text.strip() or any(not p for p in items):
         raise ConfigError(f"{where}: empty item (expected START:STOP:STEP or numbers, comma-separated)")
@@ -113,21 +113,22 @@ def _number(where: str, text: str) -> float:
     return v
 
 
-def parse_systems(text: str) -> tuple[str, ...]:
+def parse_systems(text: str, name: str = "systems") -> tuple[str, ...]:
     """'RS,HS1,...' -> names in the order of ALL_SYSTEMS, RS always included (it is the reference).
 
-    ConfigError listing every unknown name.
+    ConfigError listing every unknown name (and `name`, where they came from).
     """
     names = [s.strip() for s in text.split(",") if s.strip()]
     bad = [s for s in names if s not in ALL_SYSTEMS]
     if bad or not names:
         got = ", ".join(repr(b) for b in bad) if bad else "nothing"
-        raise ConfigError(f"--systems: unknown system {got} (expected some of {', '.join(ALL_SYSTEMS)})")
+        raise ConfigError(f"{name}: unknown system {got} (expected some of {', '.join(ALL_SYSTEMS)})")
     return tuple(s for s in ALL_SYSTEMS if s in names or s == "RS")
 
 
-# How RS's twin is solved for the chaos test: 1, apart from RS (before this was stored); 2, paired with
-# RS in one ODE (chaos.reference_with_twin). A resume must not mix the two kinds of sensitivity.
+# How RS's twin is solved for the chaos test: 1, apart from RS (also what a stored run without this
+# field holds); 2, paired with RS in one ODE (chaos.reference_with_twin). A resume must not mix the two
+# kinds of sensitivity.
 SENSITIVITY_METHOD = 2
 
 
