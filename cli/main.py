@@ -15,7 +15,7 @@ from hybridlab.cli.compile_command import add_parser as add_compile_parser
 from hybridlab.cli.lab_args import add_lab_args
 from hybridlab.cli.record_command import add_parsers as add_record_parsers
 from hybridlab.cli.view_command import add_parser as add_view_parser
-from hybridlab.errors import EXIT_BAD_INPUT, ConfigError, failure
+from hybridlab.errors import ConfigError, HybridlabError, exit_status
 from hybridlab.nodes.runtime import role as role_process
 
 #: every HYBRIDLAB_* variable the command reads, shown by `hybridlab --help`
@@ -423,19 +423,19 @@ def _preflight(args: argparse.Namespace) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(_negative_values(parser, list(sys.argv[1:] if argv is None else argv)))
-    try:
-        _preflight(args)
-        return _dispatch(args)
-    except BaseException as e:
-        known = failure(e)
-        if known is None and type(e).__module__.split(".")[0] == "zenoh":
-            from hybridlab.interface.transport import zenoh_error_line  # lazy: imports zenoh
+    return exit_status(lambda: _run(args), _zenoh_error)
 
-            known = EXIT_BAD_INPUT, f"hybridlab: error: {zenoh_error_line(e)}"
-        if known is None:
-            raise
-        print(known[1], file=sys.stderr)
-        return known[0]
+
+def _run(args: argparse.Namespace) -> int:
+    _preflight(args)
+    return _dispatch(args)
+
+
+def _zenoh_error(e: BaseException) -> HybridlabError | None:
+    """A zenoh error as a ConfigError (`exit_status`'s translation)."""
+    from hybridlab.interface.transport import zenoh_config_error  # lazy: imports zenoh, once a call failed
+
+    return zenoh_config_error(e)
 
 
 #: each command's function, "module:function": a command's module is imported only when it runs, so

@@ -59,13 +59,19 @@ def failure(e: BaseException) -> tuple[int, str] | None:
     return None
 
 
-def exit_status(call: Callable[[], int]) -> int:
+def exit_status(
+    call: Callable[[], int], translate: Callable[[BaseException], HybridlabError | None] | None = None
+) -> int:
     """`call()`'s exit status, or, if it raised an error hybridlab raises on purpose, that error's status
-    with its one line on stderr (an entry point's last step: no traceback for a known failure)."""
+    with its one line on stderr (an entry point's last step: no traceback for a known failure).
+    `translate` may name another error as one of hybridlab's (a zenoh error as a ConfigError)."""
     try:
         return call()
     except BaseException as e:
         known = failure(e)
+        if known is None and translate is not None:
+            mapped = translate(e)
+            known = failure(mapped) if mapped is not None else None
         if known is None:
             raise
         print(known[1], file=sys.stderr)

@@ -242,6 +242,14 @@ def _zenoh_message(exc: Exception) -> str:
     return re.sub(r"\s+at \S+\.rs:\d+\.?$", "", " ".join(str(exc).split()))
 
 
+def zenoh_config_error(exc: BaseException) -> ConfigError | None:
+    """A zenoh error (opening a session: a bad endpoint, a port in use, a router that refuses) as the
+    setup error it is, in one line; None for any other exception."""
+    if not isinstance(exc, Exception) or type(exc).__module__.split(".")[0] != "zenoh":
+        return None
+    return ConfigError(zenoh_error_line(exc))
+
+
 def zenoh_error_line(exc: Exception) -> str:
     """A zenoh error met while opening a session, as one line naming its cause."""
     text = _zenoh_message(exc)

@@ -110,4 +110,6 @@ if __name__ == "__main__":
     parser.add_argument("--listen", action="append", default=[])
     parser.add_argument("--connect", action="append", default=[])
     arguments = parser.parse_args()
-    raise SystemExit(exit_status(lambda: _run(arguments)))
+    from hybridlab.interface.transport import zenoh_config_error
+
+    raise SystemExit(exit_status(lambda: _run(arguments), zenoh_config_error))

@@ -36,10 +36,7 @@ PUBLISH_LINGER = 0.5  # s the session stays open after the last put, so the tx q
 
 
 def _states(rec: Recording, config: Any, role: str) -> dict[int, np.ndarray]:
-    return {
-        m.message.step: np.asarray(m.message.values)
-        for m in rec.on(keys.state(config.run_id, role))
-    }
+    return {m.message.step: np.asarray(m.message.values) for m in rec.on(keys.state(config.run_id, role))}
 
 
 def _truncated(rec: Recording) -> str:

@@ -127,4 +127,6 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(prog="python -m hybridlab.nodes.runtime.role", description=__doc__)
     add_arguments(parser)
     arguments = parser.parse_args()
-    raise SystemExit(exit_status(lambda: run(arguments)))
+    from hybridlab.interface.transport import zenoh_config_error
+
+    raise SystemExit(exit_status(lambda: run(arguments), zenoh_config_error))
