@@ -5,12 +5,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from hybridlab import __version__
+from hybridlab.cli.arg_types import non_negative as _non_negative
+from hybridlab.cli.arg_types import positive as _positive
+from hybridlab.cli.arg_types import whole as _whole
 from hybridlab.cli.compile_command import add_parser as add_compile_parser
 from hybridlab.cli.lab_args import add_lab_args
 from hybridlab.cli.record_command import add_parsers as add_record_parsers
@@ -40,45 +42,6 @@ exit status: 0 done, 2 bad input (one line naming it), 3 run aborted (the reason
 PEER_LISTEN_HELP = (
     "listen endpoint (peer mode without --listen and --connect: the loopback mesh of HYBRIDLAB_PEER_PORT)"
 )
-
-
-def _number(name: str, *, allow_zero: bool) -> Callable[[str], float]:
-    """argparse type: a finite number > 0 (or >= 0), with an error naming the flag and the value."""
-    expected = "a finite number >= 0" if allow_zero else "a positive finite number"
-
-    def parse(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-        if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} must be {expected}")
-        return v
-
-    return parse
-
-
-def _positive(name: str) -> Callable[[str], float]:
-    return _number(name, allow_zero=False)
-
-
-def _non_negative(name: str) -> Callable[[str], float]:
-    return _number(name, allow_zero=True)
-
-
-def _whole(name: str, *, least: int) -> Callable[[str], int]:
-    """argparse type: a whole number >= `least`, with an error naming the flag and the value."""
-
-    def parse(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a whole number") from None
-        if v < least:
-            raise argparse.ArgumentTypeError(f"{name} = {v} must be >= {least}")
-        return v
-
-    return parse
 
 
 def _rtol(text: str) -> float:

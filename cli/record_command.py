@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from hybridlab.cli.arg_types import positive
 from hybridlab.errors import EXIT_ABORTED
 
 if TYPE_CHECKING:
@@ -128,18 +129,6 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         p.add_argument(
             "--connect", action="append", default=[], metavar="tcp/HOST:PORT", help="connect endpoint"
         )
-
-    def positive(name: str):
-        def parse(text: str) -> float:
-            try:
-                v = float(text)
-            except ValueError:
-                raise argparse.ArgumentTypeError(f"{name} = {text!r} is not a number") from None
-            if not (v > 0 and v < float("inf")):
-                raise argparse.ArgumentTypeError(f"{name} = {text!r} must be a positive finite number")
-            return v
-
-        return parse
 
     r = sub.add_parser("record", help="record every message of one run to an MCAP file")
     r.add_argument("--run-id", required=True, help="the run to record")
